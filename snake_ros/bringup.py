@@ -218,9 +218,14 @@ def run_processes(config=None, duration=None, namespace=None, env=None, executor
     return 1 if failed else 0
 
 
-def create_nodes(context, config=None, namespace=None, duration=None, node_params=None):
+def create_nodes(context, config=None, namespace=None, duration=None, node_params=None,
+                 intra_process=None):
     """
     Create the four node objects in ``context`` (the context holds the params file).
+
+    ``intra_process``: an :class:`~snake_ros.nodes.intra_process.IntraProcessBus`
+    shared by the nodes (spin them with its ``spin_once``), or None for plain
+    middleware traffic.
 
     Returns
     -------
@@ -246,7 +251,8 @@ def create_nodes(context, config=None, namespace=None, duration=None, node_param
                 params.setdefault('duration', float(duration))
             overrides = [Parameter(k, value=v) for k, v in params.items()]
             nodes[name] = classes[name](context=context, namespace=namespace or None,
-                                        parameter_overrides=overrides)
+                                        parameter_overrides=overrides,
+                                        intra_process=intra_process)
     except Exception:
         for node in nodes.values():
             node.destroy_node()
@@ -255,9 +261,14 @@ def create_nodes(context, config=None, namespace=None, duration=None, node_param
 
 
 def run_in_process(config=None, duration=10.0, namespace=None, executor='events',
-                   node_params=None, timeout=None, domain_id=None):
+                   node_params=None, timeout=None, domain_id=None, intra_process=True):
     """
     Run the four nodes in one executor until the simulator is done.
+
+    With ``intra_process`` (default) the nodes exchange message objects
+    through an :class:`~snake_ros.nodes.intra_process.IntraProcessBus`, and
+    use the middleware only for subscribers in other processes; False sends
+    every message through the middleware.
 
     Returns
     -------
@@ -270,6 +281,7 @@ def run_in_process(config=None, duration=10.0, namespace=None, executor='events'
     import rclpy
     from rclpy.context import Context
 
+    from .nodes.intra_process import IntraProcessBus
     from .nodes.runner import make_executor
 
     config = config or default_config_path()
@@ -279,15 +291,18 @@ def run_in_process(config=None, duration=10.0, namespace=None, executor='events'
     nodes = {}
     ex = None
     try:
-        nodes = create_nodes(context, config, namespace, duration, node_params)
+        bus = IntraProcessBus() if intra_process else None
+        nodes = create_nodes(context, config, namespace, duration, node_params, bus)
         ex = make_executor(executor, context)
         for node in nodes.values():
             ex.add_node(node)
+        spin_once = ex.spin_once if bus is None else (
+            lambda timeout_sec: bus.spin_once(ex, timeout_sec))
         sim = nodes['sim_node']
         t_start = None
         deadline = None if timeout is None else time.monotonic() + timeout
         while context.ok() and not sim.finished:
-            ex.spin_once(timeout_sec=0.1)
+            spin_once(timeout_sec=0.1)
             if t_start is None and sim.counters['steps'] > 0:
                 t_start = time.perf_counter()
             if deadline is not None and time.monotonic() > deadline:
@@ -295,7 +310,7 @@ def run_in_process(config=None, duration=10.0, namespace=None, executor='events'
         wall = time.perf_counter() - (t_start or time.perf_counter())
         drain_until = time.monotonic() + DRAIN_TIME
         while context.ok() and time.monotonic() < drain_until:
-            ex.spin_once(timeout_sec=0.01)  # the monitor and its recorder take the last messages
+            spin_once(timeout_sec=0.01)  # the monitor and its recorder take the last messages
         summary = nodes['monitor_node'].summary()
         n = sim._snake.n_links
         summary['sim'] = dict(t=sim.t, cm=[float(sim.state[n]), float(sim.state[n + 1])],

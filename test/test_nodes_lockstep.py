@@ -12,19 +12,40 @@ from snake_ros.core.control import PDGains
 from snake_ros.core.params import GaitParams, SnakeParams
 from snake_ros.core.simulate import run_held
 from snake_ros.nodes import convert
+from snake_ros.nodes.intra_process import IntraProcessBus, IntraProcessMixin
 
 DURATION = 2.0
 
 
-def run_lockstep(ctx, namespace=None, params=None, extra_probe_ns=()):
+class BusProbe(IntraProcessMixin, Probe):
+    """The probe on the nodes' intra-process bus."""
+
+
+class BusExecutor:
+    """An executor whose ``spin_once`` goes through the bus."""
+
+    def __init__(self, bus, executor):
+        self.bus, self.executor = bus, executor
+
+    def spin_once(self, timeout_sec=None):
+        self.bus.spin_once(self.executor, timeout_sec)
+
+    def __getattr__(self, name):
+        return getattr(self.executor, name)
+
+
+def run_lockstep(ctx, namespace=None, params=None, intra_process=False):
     params = params or {}
-    nodes = create_nodes(ctx, namespace=namespace, duration=DURATION, node_params=params)
-    probe = Probe(ctx, namespace=namespace)
+    bus = IntraProcessBus() if intra_process else None
+    nodes = create_nodes(ctx, namespace=namespace, duration=DURATION, node_params=params,
+                         intra_process=bus)
+    probe = Probe(ctx, namespace=namespace) if bus is None else BusProbe(
+        ctx, namespace=namespace, intra_process=bus)
     states = probe.listen(JointState, 'model_state', qos.STATE)
     ex = SingleThreadedExecutor(context=ctx)
     for n in list(nodes.values()) + [probe]:
         ex.add_node(n)
-    return nodes, probe, states, ex
+    return nodes, probe, states, ex if bus is None else BusExecutor(bus, ex)
 
 
 def trajectory(states):
@@ -41,8 +62,9 @@ def compare(traj, ref, dt, tol=1e-9):
         np.testing.assert_allclose(traj[ns], ref.x[k], rtol=0, atol=tol)
 
 
-@pytest.mark.parametrize('law', ['linearizing', 'pd'])
-def test_lockstep_equals_run_held(ros_context, law):
+@pytest.mark.parametrize('law,intra_process', [('linearizing', False), ('pd', False),
+                                               ('linearizing', True), ('pd', True)])
+def test_lockstep_equals_run_held(ros_context, law, intra_process):
     gait = dict(amplitude=0.5, frequency=1.3, phase_shift=0.4, offset=0.05)
     common = dict(n_links=6, **gait)
     params = dict(sim_node=dict(common, control_rate=100.0),
@@ -50,7 +72,8 @@ def test_lockstep_equals_run_held(ros_context, law):
                   controller_node=dict(common, law=law, pd_kp=0.5, pd_kd=0.05,
                                        use_sim_time=True),
                   monitor_node=dict(n_links=6, use_sim_time=True))
-    nodes, probe, states, ex = run_lockstep(ros_context, params=params)
+    nodes, probe, states, ex = run_lockstep(ros_context, params=params,
+                                            intra_process=intra_process)
     try:
         sim = nodes['sim_node']
         assert spin_until(ex, lambda: sim.finished, 120.0)

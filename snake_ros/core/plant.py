@@ -7,6 +7,8 @@ node and the offline :func:`snake_ros.core.simulate.run_held` use the same
 code. Integration is the compiled Dormand-Prince 5(4) at tight tolerances.
 """
 
+import math
+
 import numpy as np
 
 from . import complex_model as cm
@@ -56,6 +58,7 @@ class Plant:
         if model == 'complex':
             self._kind = kernels.KIND_FULL
             self._data = kernels.full_data(snake)
+            self._lkt = -snake.half_length * matrices(n).K.T
         else:
             self._kind = kernels.KIND_SIMPLIFIED
             self._data = kernels.simplified_data(n, self.coeffs, snake.mass)
@@ -97,13 +100,13 @@ class Plant:
             raise ValueError(f'state must have shape ({self.state_size},), got {x.shape}')
         if u.shape != (self.n_links - 1,):
             raise ValueError(f'input must have shape ({self.n_links - 1},), got {u.shape}')
-        if not np.all(np.isfinite(u)):
+        if not np.isfinite(u).all():
             raise ValueError('input must be finite')
         self._u[:] = u
         y, _, stats = kernels.dopri5(self._kind, float(t), x, float(t) + float(dt), self.rtol,
                                      self.atol, np.inf, self._t_eval, self._data)
         self.nfev += int(stats[0])
-        if stats[3] != 0 or not np.all(np.isfinite(y)):
+        if stats[3] != 0 or not np.isfinite(y).all():
             raise Diverged(f'integration failed at t = {t:.6g} s (status {int(stats[3])}): '
                            'the state is no longer finite')
         self.check(y)
@@ -115,18 +118,17 @@ class Plant:
 
         Limits: CM speed ``max_speed`` [m/s], joint rates ``100 * max_speed`` [rad/s].
         """
-        if not np.all(np.isfinite(x)):
+        if not np.isfinite(x).all():
             raise Diverged('the state is no longer finite')
         n = self.n_links
         if self.model == 'complex':
-            vel = x[2 * n + 2:]
             rates = x[n + 2:2 * n + 2]
-            rate = float(np.max(np.abs(rates[1:] - rates[:-1])))
+            rate = float(np.abs(rates[1:] - rates[:-1]).max())
+            speed = math.hypot(x[2 * n + 2], x[2 * n + 3])
         else:
             v = sm.state_views(x, n)
-            vel = np.array([v.v_t, v.v_n])
-            rate = float(np.max(np.abs(v.v_phi)))
-        speed = float(np.hypot(vel[0], vel[1]))
+            rate = float(np.abs(v.v_phi).max())
+            speed = math.hypot(v.v_t, v.v_n)
         if speed > self.max_speed or rate > 100.0 * self.max_speed:
             raise Diverged(f'absurd speed: CM {speed:.3g} m/s, joint rate {rate:.3g} (limit '
                            f'{self.max_speed:g} m/s, {100 * self.max_speed:g} rad/s)')
@@ -146,12 +148,16 @@ class Plant:
         """
         n = self.n_links
         if self.model == 'complex':
-            v = cm.state_views(x, n)
-            X, Y = cm.link_positions(v.theta, v.p, self.snake)
-            return dict(phi=cm.joint_angles(v.theta), phidot=cm.joint_angles(v.thetadot),
-                        cm=v.p.copy(), heading=float(np.mean(v.theta)),
-                        cm_velocity=v.pdot.copy(), turn_rate=float(np.mean(v.thetadot)),
-                        theta=v.theta.copy(), link_positions=np.column_stack([X, Y]))
+            # cm.link_positions with -l K^T cached: the node calls this every period
+            x = np.asarray(x, float)
+            theta, thetadot = x[:n], x[n + 2:2 * n + 2]
+            links = np.empty((n, 2))
+            links[:, 0] = self._lkt @ np.cos(theta) + x[n]
+            links[:, 1] = self._lkt @ np.sin(theta) + x[n + 1]
+            return dict(phi=theta[1:] - theta[:-1], phidot=thetadot[1:] - thetadot[:-1],
+                        cm=x[n:n + 2].copy(), heading=float(theta.sum()) / n,
+                        cm_velocity=x[2 * n + 2:].copy(), turn_rate=float(thetadot.sum()) / n,
+                        theta=theta.copy(), link_positions=links)
         v = sm.state_views(x, n)
         c, s = np.cos(v.theta), np.sin(v.theta)
         vel = np.array([v.v_t * c - v.v_n * s, v.v_t * s + v.v_n * c])

@@ -27,6 +27,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from . import convert
 from . import parameters as P
+from .intra_process import IntraProcessMixin
 from .runner import run
 from .. import qos
 from ..core.control import compute_input
@@ -35,7 +36,7 @@ LAW_MODELS = {'linearizing': ('complex',), 'simplified': ('simplified',),
               'pd': ('complex', 'simplified')}
 
 
-class ControllerNode(Node):
+class ControllerNode(IntraProcessMixin, Node):
     """The joint controller node; see the module docstring and the README (ROS 2 nodes)."""
 
     NODE_NAME = 'controller_node'
@@ -158,7 +159,7 @@ class ControllerNode(Node):
         self._pending = None
         try:
             u = self.input_for(x, refs)
-            if not np.all(np.isfinite(u)):
+            if not np.isfinite(u).all():
                 raise FloatingPointError('input not finite')
         except (ValueError, FloatingPointError, np.linalg.LinAlgError) as exc:
             self.counters['failed'] += 1

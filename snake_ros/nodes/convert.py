@@ -5,12 +5,13 @@ Times on the wire are ``builtin_interfaces/Time``; internally they are integer
 nanoseconds (exact, hashable) so that stamps can be matched in lockstep.
 """
 
+import functools
 import json
 import math
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Pose, PoseArray, PoseStamped, TwistStamped
+from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, Quaternion, TwistStamped
 import numpy as np
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -60,9 +61,14 @@ def wrap_angle(a):
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
+@functools.lru_cache(maxsize=64)
+def _joint_names(n_joints):
+    return tuple(f'joint_{i + 1}' for i in range(n_joints))
+
+
 def joint_names(n_joints):
-    """``joint_1`` .. ``joint_{N-1}``."""
-    return [f'joint_{i + 1}' for i in range(n_joints)]
+    """``joint_1`` .. ``joint_{N-1}`` (a new list)."""
+    return list(_joint_names(n_joints))
 
 
 def state_names(model, n_links):
@@ -73,9 +79,14 @@ def state_names(model, n_links):
     simplified: phi_1..phi_{N-1}, theta, p_x, p_y (velocity = v_phi, v_theta, and
     for p_x, p_y the robot-frame v_t, v_n, as in the state of (7)).
     """
+    return list(_state_names(model, n_links))
+
+
+@functools.lru_cache(maxsize=64)
+def _state_names(model, n_links):
     if model == 'complex':
-        return [f'theta_{i + 1}' for i in range(n_links)] + ['p_x', 'p_y']
-    return [f'phi_{i + 1}' for i in range(n_links - 1)] + ['theta', 'p_x', 'p_y']
+        return tuple(f'theta_{i + 1}' for i in range(n_links)) + ('p_x', 'p_y')
+    return tuple(f'phi_{i + 1}' for i in range(n_links - 1)) + ('theta', 'p_x', 'p_y')
 
 
 def clock_msg(ns):
@@ -116,7 +127,7 @@ def model_state_from_msg(msg):
         raise ConversionError(f'model_state needs equal position/velocity sizes >= 3, got '
                               f'{pos.size} and {vel.size}')
     x = np.concatenate([pos, vel])
-    if not np.all(np.isfinite(x)):
+    if not np.isfinite(x).all():
         raise ConversionError('model_state is not finite')
     return stamp_to_ns(msg.header.stamp), x
 
@@ -154,7 +165,7 @@ def command_from_msg(msg, n_joints):
     u = np.asarray(msg.effort, float)
     if u.shape != (n_joints,):
         raise ConversionError(f'command has {u.size} efforts, expected {n_joints}')
-    if not np.all(np.isfinite(u)):
+    if not np.isfinite(u).all():
         raise ConversionError('command is not finite (NaN or inf)')
     return stamp_to_ns(msg.header.stamp), u
 
@@ -195,7 +206,7 @@ def references_from_msg(msg):
     if not (refs[0].shape == refs[1].shape == refs[2].shape) or refs[0].size == 0:
         raise ConversionError('references need equal, non-empty positions, velocities and '
                               'accelerations')
-    if not all(np.all(np.isfinite(r)) for r in refs):
+    if not all(np.isfinite(r).all() for r in refs):
         raise ConversionError('references are not finite')
     return stamp_to_ns(msg.header.stamp), refs
 
@@ -224,19 +235,65 @@ def twist_msg(ns, frame_id, vx, vy, wz):
     return msg
 
 
+def _slow_planar_pose(x, y, qz, qw):
+    p = Pose()
+    p.position.x, p.position.y = x, y
+    p.orientation.z, p.orientation.w = qz, qw
+    return p
+
+
+_new = object.__new__
+
+
+def _fast_planar_pose(x, y, qz, qw):
+    # the generated __init__ builds a default Point and Quaternion for every field, even
+    # when given one, and imports them on each call: 6 us a pose, against 1 us here
+    pt = _new(Point)
+    pt._x, pt._y, pt._z = x, y, 0.0
+    q = _new(Quaternion)
+    q._x, q._y, q._z, q._w = 0.0, 0.0, qz, qw
+    p = _new(Pose)
+    p._position, p._orientation = pt, q
+    if _CHECK_SLOT:
+        pt._check_fields = q._check_fields = p._check_fields = False
+    return p
+
+
+def _choose_planar_pose():
+    """Return the fast constructor if the message classes have the slots it fills and agree."""
+    expected = {Point: {'_x', '_y', '_z'}, Quaternion: {'_x', '_y', '_z', '_w'},
+                Pose: {'_position', '_orientation'}}
+    try:
+        if not all(set(cls.__slots__) - {'_check_fields'} == slots
+                   for cls, slots in expected.items()):
+            return _slow_planar_pose
+        sample = (0.25, -1.5, math.sin(0.3), math.cos(0.3))
+        fast = _fast_planar_pose(*sample)
+        if fast == _slow_planar_pose(*sample) and repr(fast) == repr(_slow_planar_pose(*sample)):
+            return _fast_planar_pose
+    except Exception:  # noqa: B902 - any surprise in generated code: the plain path
+        pass
+    return _slow_planar_pose
+
+
+_CHECK_SLOT = '_check_fields' in Pose.__slots__
+planar_pose = _choose_planar_pose()
+planar_pose.__doc__ = """
+``geometry_msgs/Pose`` at (x, y, 0) [m] rotated about z by quaternion (0, 0, qz, qw).
+
+Bypasses the generated constructor when the message classes have exactly the
+slots it fills and the result equals the constructor's (checked at import).
+"""
+
+
 def pose_array_msg(ns, frame_id, positions, yaws):
     """``geometry_msgs/PoseArray`` of the link CMs, shape (N, 2) [m], and link angles [rad]."""
     msg = PoseArray()
     msg.header.stamp = ns_to_stamp(ns)
     msg.header.frame_id = frame_id
-    poses = []
-    for (px, py), yaw in zip(np.asarray(positions, float), np.asarray(yaws, float)):
-        p = Pose()
-        p.position.x, p.position.y = float(px), float(py)
-        p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w = \
-            yaw_to_quaternion(float(yaw))
-        poses.append(p)
-    msg.poses = poses
+    sin, cos = math.sin, math.cos
+    msg.poses = [planar_pose(px, py, sin(0.5 * yaw), cos(0.5 * yaw)) for (px, py), yaw in zip(
+        np.asarray(positions, float).tolist(), np.asarray(yaws, float).tolist())]
     return msg
 
 

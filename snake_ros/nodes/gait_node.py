@@ -45,6 +45,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from . import convert
 from . import parameters as P
+from .intra_process import IntraProcessMixin
 from .runner import run
 from .. import qos
 from ..core.gait import references
@@ -75,7 +76,7 @@ INPUT_TOPICS = {'gait/amplitude': 'amplitude', 'gait/frequency': 'frequency',
                 'gait/heading': 'heading_ref'}
 
 
-class GaitNode(Node):
+class GaitNode(IntraProcessMixin, Node):
     """The gait generator node; see the module docstring and the README (ROS 2 nodes)."""
 
     NODE_NAME = 'gait_node'

@@ -39,6 +39,7 @@ from std_msgs.msg import Float64, Float64MultiArray, String
 
 from . import convert
 from . import parameters as P
+from .intra_process import IntraProcessMixin
 from .runner import run
 from .. import qos
 from ..core.averaging import phi0_threshold, predict, UnstablePrediction
@@ -52,7 +53,7 @@ def fitted_coefficients(snake, gains):
     return fit_coefficients(snake, gains)
 
 
-class MonitorNode(Node):
+class MonitorNode(IntraProcessMixin, Node):
     """The monitor node; see the module docstring and the README (ROS 2 nodes)."""
 
     NODE_NAME = 'monitor_node'
@@ -226,7 +227,7 @@ class MonitorNode(Node):
         t = convert.ns_to_sec(convert.stamp_to_ns(msg.header.stamp))
         p = np.array([msg.pose.position.x, msg.pose.position.y])
         yaw = convert.quaternion_to_yaw(msg.pose.orientation)
-        if not (math.isfinite(t) and np.all(np.isfinite(p)) and math.isfinite(yaw)):
+        if not (math.isfinite(t) and np.isfinite(p).all() and math.isfinite(yaw)):
             self.rejected_poses += 1
             self.get_logger().warning(f'rejected a non-finite cm_pose ({self.rejected_poses} so '
                                       'far)', throttle_duration_sec=5.0)

@@ -32,6 +32,7 @@ from sensor_msgs.msg import JointState
 
 from . import convert
 from . import parameters as P
+from .intra_process import IntraProcessMixin
 from .runner import run
 from .. import qos
 from ..core.plant import Diverged, Plant
@@ -39,7 +40,7 @@ from ..core.plant import Diverged, Plant
 EXIT_DIVERGED = 2
 
 
-class SimNode(Node):
+class SimNode(IntraProcessMixin, Node):
     """The simulator node; see the module docstring and the README (ROS 2 nodes)."""
 
     NODE_NAME = 'sim_node'
@@ -245,10 +246,10 @@ class SimNode(Node):
         """Return the command's input, or None (counted, throttled warning) if invalid."""
         try:
             stamp, u = convert.command_from_msg(msg, self._nj)
-            if u.size and float(np.max(np.abs(u))) > self._max_command:
+            peak = float(np.abs(u).max()) if u.size else 0.0
+            if peak > self._max_command:
                 raise convert.ConversionError(
-                    f'|input| {float(np.max(np.abs(u))):.3g} exceeds max_command '
-                    f'{self._max_command:g}')
+                    f'|input| {peak:.3g} exceeds max_command {self._max_command:g}')
         except convert.ConversionError as exc:
             self.counters['rejected_commands'] += 1
             self.get_logger().warning(
