@@ -5,8 +5,9 @@ Usage::
     python benchmarks/bench_nodes.py [--duration 2] [--rt-duration 5] [--domain 91]
 
 * lockstep, N = 10, at 100 Hz and 1 kHz: in-process (one executor, single and
-  events) and as four processes (the console scripts); the real-time factor is
-  sim time / wall time between the first and the last state.
+  events; with the intra-process bus, and through the middleware side by side)
+  and as four processes (the console scripts); the real-time factor is sim time /
+  wall time between the first and the last state.
 * realtime mode at 500 Hz, in-process: the wall intervals between steps,
   median and p99 of |interval - period|.
 
@@ -34,10 +35,10 @@ from snake_ros.nodes import convert  # noqa: E402
 from snake_ros.nodes.runner import make_executor  # noqa: E402
 
 
-def lockstep_in_process(duration, rate, executor, domain, output_rate=0.0):
+def lockstep_in_process(duration, rate, executor, domain, output_rate=0.0, intra_process=True):
     params = dict(sim_node=dict(control_rate=float(rate), output_rate=float(output_rate)))
     s = run_in_process(default_config_path(), duration, executor=executor, domain_id=domain,
-                       node_params=params, timeout=600)
+                       node_params=params, timeout=600, intra_process=intra_process)
     return s['real_time_factor']
 
 
@@ -118,11 +119,16 @@ def main():
     for rate in (100, 1000):
         dur = args.duration if rate == 100 else args.duration / 4
         for ex in ('single', 'events'):
-            out[f'lockstep {rate} Hz in-process {ex}'] = lockstep_in_process(
-                dur, rate, ex, args.domain)
-            print(json.dumps(out), flush=True)
-        out[f'lockstep {rate} Hz in-process events, outputs 10 Hz'] = lockstep_in_process(
-            dur, rate, 'events', args.domain, output_rate=10.0)
+            for intra in (False, True):
+                how = 'intra-process bus' if intra else 'middleware'
+                out[f'lockstep {rate} Hz in-process {ex}, {how}'] = lockstep_in_process(
+                    dur, rate, ex, args.domain, intra_process=intra)
+                print(json.dumps(out), flush=True)
+        for intra in (False, True):
+            how = 'intra-process bus' if intra else 'middleware'
+            out[f'lockstep {rate} Hz in-process events, {how}, outputs 10 Hz'] = \
+                lockstep_in_process(dur, rate, 'events', args.domain, output_rate=10.0,
+                                    intra_process=intra)
         if not args.skip_processes:
             for ex in ('single', 'events'):
                 out[f'lockstep {rate} Hz 4 processes {ex}'] = lockstep_processes(

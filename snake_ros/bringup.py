@@ -10,10 +10,13 @@ are then stopped with SIGINT, SIGTERM after ``grace`` seconds, SIGKILL after
 as many again (no orphans). The exit code is non-zero if a node failed.
 
 :func:`run_in_process` builds the four node objects in one Context and spins
-them in one executor (faster), and returns the monitor's summary.
+them in one executor (faster), by default with an intra-process bus
+(:mod:`snake_ros.nodes.intra_process`) that hands message objects between
+them, and returns the monitor's summary.
 
 ``add_bringup_arguments(parser)`` / ``run_bringup(args)`` give the CLI its
-``snake-ros bringup [--config FILE] [--duration S] [--namespace NS] [--in-process]``.
+``snake-ros bringup [--config FILE] [--duration S] [--namespace NS] [--in-process]
+[--no-intra-process]``.
 """
 
 import json
@@ -343,6 +346,9 @@ def add_bringup_arguments(parser):
                         help='run the four nodes in one process and executor')
     parser.add_argument('--executor', choices=('single', 'events'), default='events',
                         help='rclpy executor of the nodes (default: events)')
+    parser.add_argument('--no-intra-process', dest='intra_process', action='store_false',
+                        help='in-process: send every message through the middleware instead '
+                             'of the intra-process bus')
     return parser
 
 
@@ -354,7 +360,8 @@ def run_bringup(args):
         return 1
     if args.in_process:
         duration = 10.0 if args.duration is None else args.duration
-        summary = run_in_process(config, duration, args.namespace, executor=args.executor)
+        summary = run_in_process(config, duration, args.namespace, executor=args.executor,
+                                 intra_process=getattr(args, 'intra_process', True))
         print(json.dumps(summary, indent=2, default=str))
         return 0 if summary.get('sim', {}).get('finished') else 1
     try:
