@@ -10,6 +10,8 @@ Usage::
   wall time between the first and the last state.
 * realtime mode at 500 Hz, in-process: the wall intervals between steps,
   median and p99 of |interval - period|.
+* the median JointState round trip between two processes (ping and echo, no
+  computation): the floor of a lockstep period across processes.
 
 Every process runs with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST.
 """
@@ -80,6 +82,78 @@ def lockstep_processes(duration, rate, executor, domain, output_rate=0.0, monito
     return (ks[-1] - ks[0]) * 1e-9 / (arrivals[ks[-1]] - arrivals[ks[0]])
 
 
+def _echo(domain, executor):
+    """The far end of :func:`round_trip`: answer every ping with the same message."""
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node('bench_echo', context=ctx)
+    pub = node.create_publisher(JointState, 'pong', qos.STATE)
+    done = []
+
+    def on_ping(msg):
+        pub.publish(msg)
+        if msg.header.frame_id == 'stop':
+            done.append(True)
+
+    node.create_subscription(JointState, 'ping', on_ping, qos.STATE)
+    ex = make_executor(executor, ctx)
+    ex.add_node(node)
+    deadline = time.monotonic() + 120
+    while not done and time.monotonic() < deadline:
+        ex.spin_once(timeout_sec=0.1)
+    for _ in range(10):
+        ex.spin_once(timeout_sec=0.01)
+    node.destroy_node()
+    ex.shutdown()
+    rclpy.shutdown(context=ctx)
+
+
+def round_trip(domain, executor='events', count=3000):
+    """
+    Median wall time of one JointState round trip between two processes [ms].
+
+    The floor of a lockstep period across processes: state to the controller and
+    its command back is one such round trip, before any computation.
+    """
+    import subprocess
+    import sys
+    env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
+    echo = subprocess.Popen([sys.executable, os.path.abspath(__file__), '--echo', str(domain),
+                             '--echo-executor', executor], env=env)
+    ctx = Context()
+    rclpy.init(context=ctx, domain_id=domain)
+    node = rclpy.create_node('bench_ping', context=ctx)
+    pub = node.create_publisher(JointState, 'ping', qos.STATE)
+    times = []
+
+    def on_pong(msg):
+        times.append(time.perf_counter())
+        out = JointState(position=[0.1] * 22)
+        if len(times) >= count:
+            out.header.frame_id = 'stop'
+        if len(times) <= count:
+            pub.publish(out)
+
+    node.create_subscription(JointState, 'pong', on_pong, qos.STATE)
+    ex = make_executor(executor, ctx)
+    ex.add_node(node)
+    try:
+        deadline = time.monotonic() + 60
+        while (pub.get_subscription_count() < 1 or node.count_publishers('pong') < 1) and \
+                time.monotonic() < deadline:
+            ex.spin_once(timeout_sec=0.05)
+        times.append(time.perf_counter())
+        pub.publish(JointState(position=[0.1] * 22))
+        while len(times) <= count and time.monotonic() < deadline + 60:
+            ex.spin_once(timeout_sec=0.1)
+    finally:
+        echo.wait(timeout=30)
+        node.destroy_node()
+        ex.shutdown()
+        rclpy.shutdown(context=ctx)
+    return float(np.median(np.diff(times)) * 1e3)
+
+
 def realtime_jitter(duration, rate, domain, executor='single', output_rate=0.0):
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain,
@@ -114,8 +188,16 @@ def main():
     ap.add_argument('--rt-duration', type=float, default=5.0, help='realtime run [s]')
     ap.add_argument('--domain', type=int, default=91)
     ap.add_argument('--skip-processes', action='store_true')
+    ap.add_argument('--echo', type=int, default=None, help=argparse.SUPPRESS)
+    ap.add_argument('--echo-executor', default='events', help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.echo is not None:
+        return _echo(args.echo, args.echo_executor)
     out = {}
+    if not args.skip_processes:
+        for ex in ('single', 'events'):
+            out[f'round trip between two processes, {ex} [ms]'] = round_trip(args.domain, ex)
+        print(json.dumps(out), flush=True)
     for rate in (100, 1000):
         dur = args.duration if rate == 100 else args.duration / 4
         for ex in ('single', 'events'):
