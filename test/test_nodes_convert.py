@@ -39,6 +39,27 @@ def test_model_state_and_command_roundtrip():
             convert.command_from_msg(convert.command_msg(0, bad), 2)
 
 
+def test_link_poses_equal_the_generated_constructors():
+    """The constructor-free Pose path gives the message (and bytes) the generated code does."""
+    from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion
+    from rclpy.serialization import serialize_message
+    rng = np.random.default_rng(3)
+    positions, yaws = rng.normal(size=(7, 2)), rng.uniform(-4.0, 4.0, 7)
+    msg = convert.pose_array_msg(1_500_000_000, 'world', positions, yaws)
+    ref = PoseArray()
+    ref.header.stamp.sec, ref.header.stamp.nanosec = 1, 500_000_000
+    ref.header.frame_id = 'world'
+    ref.poses = [Pose(position=Point(x=float(x), y=float(y)),
+                      orientation=Quaternion(z=math.sin(0.5 * a), w=math.cos(0.5 * a)))
+                 for (x, y), a in zip(positions, yaws)]
+    assert msg == ref
+    assert serialize_message(msg) == serialize_message(ref)
+    assert [convert.quaternion_to_yaw(p.orientation) for p in msg.poses] == pytest.approx(
+        [convert.wrap_angle(a) for a in yaws], abs=1e-12)
+    # on this install the fast path is the one in use (the import-time check passed)
+    assert convert.planar_pose is convert._fast_planar_pose
+
+
 def test_references_roundtrip():
     refs = (np.array([0.1, 0.2]), np.array([1.0, 2.0]), np.array([-1.0, -2.0]))
     ns, back = convert.references_from_msg(convert.references_msg(3, refs))
