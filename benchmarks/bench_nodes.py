@@ -127,10 +127,11 @@ def round_trip(domain, executor='events', count=3000):
     times = []
 
     def on_pong(msg):
+        if times and msg.header.frame_id != str(len(times) - 1):
+            return  # an answer to a ping resent while waiting for the match
         times.append(time.perf_counter())
         out = JointState(position=[0.1] * 22)
-        if len(times) >= count:
-            out.header.frame_id = 'stop'
+        out.header.frame_id = 'stop' if len(times) >= count else str(len(times) - 1)
         if len(times) <= count:
             pub.publish(out)
 
@@ -142,8 +143,11 @@ def round_trip(domain, executor='events', count=3000):
         while (pub.get_subscription_count() < 1 or node.count_publishers('pong') < 1) and \
                 time.monotonic() < deadline:
             ex.spin_once(timeout_sec=0.05)
-        times.append(time.perf_counter())
-        pub.publish(JointState(position=[0.1] * 22))
+        while not times and time.monotonic() < deadline:
+            # the first pings can go before the echo's subscription is matched both ways
+            pub.publish(JointState(position=[0.1] * 22))
+            for _ in range(5):
+                ex.spin_once(timeout_sec=0.1)
         while len(times) <= count and time.monotonic() < deadline + 60:
             ex.spin_once(timeout_sec=0.1)
     finally:

@@ -7,7 +7,8 @@ stamped t, computes the input with :func:`snake_ros.core.control.compute_input`
 (12) + (8), or model-free ``pd``) using its OWN model parameters (the same YAML
 keys as the simulator's; a separate node section may change them), and
 publishes ``joint_commands`` stamped t. A resent state is answered again, with
-the same command.
+the same command. The node needs no clock: it sets ``use_sim_time`` false (its
+diagnostics carry the stamp of the last state, which is sim time).
 
 Invalid inputs (wrong sizes, NaN, inf, empty messages) are rejected with a
 throttled warning and counted; the last good references stay in use. The
@@ -22,6 +23,7 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -55,6 +57,11 @@ class ControllerNode(IntraProcessMixin, Node):
     def __init__(self, **kwargs):
         super().__init__(kwargs.pop('node_name', self.NODE_NAME), **kwargs)
         P.declare(self, self.PARAMETERS)
+        if self.get_parameter('use_sim_time').value:
+            # it runs on the stamps of the states it answers, never on its clock: no time
+            # source, which saves taking every /clock message
+            self.set_parameters([Parameter('use_sim_time', value=False)])
+        self._last_ns = 0
         self.counters = dict(commands=0, rejected_states=0, rejected_references=0,
                              failed=0)
         self._refs = collections.OrderedDict()
@@ -96,7 +103,7 @@ class ControllerNode(IntraProcessMixin, Node):
         bad = c['rejected_states'] + c['rejected_references'] + c['failed']
         level = DiagnosticStatus.WARN if bad else DiagnosticStatus.OK
         msg = DiagnosticArray()
-        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.header.stamp = convert.ns_to_stamp(self._last_ns)  # sim time of the last state
         msg.status = [convert.diagnostic_status(
             self.get_fully_qualified_name(), 'snake_ros/controller', level[0],
             f'{bad} inputs rejected or failed' if bad else 'ok', dict(c, law=self._law))]
@@ -131,6 +138,7 @@ class ControllerNode(IntraProcessMixin, Node):
             self.get_logger().warning(f'rejected state: {exc}', throttle_duration_sec=2.0)
             return
         self._pending = (ns, x)
+        self._last_ns = ns
         self._try_compute()
 
     def _on_refs(self, msg):

@@ -3,14 +3,16 @@ gait_node: lateral undulation references (9)-(11), driven by ``/clock``.
 
 For every ``/clock`` message (sim time t) the node publishes
 ``joint_references`` stamped t, so in lockstep the controller has the
-references of every state stamp. The gait phase obeys psi' = omega over sim
-time (piecewise: psi = psi_a + omega (t - t_a), re-anchored when omega changes),
-so the references stay continuous when the frequency changes; with constant
-parameters psi = omega t exactly as in :func:`snake_ros.core.simulate.run_held`.
-The references are a function of t and the history of gait changes only, not
-of which ticks were seen: a resent or foreign tick (a second snake's sim on the
-same absolute ``/clock``) gives references consistent with every other tick,
-so two snakes in two namespaces do not disturb each other.
+references of every state stamp. Its time is that ``/clock`` subscription, so
+it sets ``use_sim_time`` false (a time source would take every tick a second
+time). The gait phase obeys psi' = omega over sim time (piecewise: psi = psi_a
++ omega (t - t_a), re-anchored when omega changes), so the references stay
+continuous when the frequency changes; with constant parameters psi = omega t
+exactly as in :func:`snake_ros.core.simulate.run_held`. The references are a
+function of t and the history of gait changes only, not of which ticks were
+seen: a resent or foreign tick (a second snake's sim on the same absolute
+``/clock``) gives references consistent with every other tick, so two snakes in
+two namespaces do not disturb each other.
 
 Abrupt changes: with ``transition_time`` T > 0 (default 1 s of sim time) a
 change of amplitude, frequency, phase shift or offset is blended from the
@@ -102,6 +104,10 @@ class GaitNode(IntraProcessMixin, Node):
     def __init__(self, **kwargs):
         super().__init__(kwargs.pop('node_name', self.NODE_NAME), **kwargs)
         P.declare(self, self.PARAMETERS, read_only=('n_links',))
+        if self.get_parameter('use_sim_time').value:
+            # its time is the /clock it subscribes to itself: a time source would take every
+            # /clock message a second time
+            self.set_parameters([Parameter('use_sim_time', value=False)])
         self.rejected = 0
         self._gait = None
         self._last_ns = None
