@@ -11,7 +11,8 @@ then
 
 * hands each published message object to the bus, which queues it for every
   subscription of the process on the same resolved topic name and message
-  type (a raw subscription gets the message serialised once per publish);
+  type (a raw subscription gets the message serialised once per publish, by
+  :func:`snake_ros.recording.cdr.serialize`);
 * publishes it to the middleware as well only while the topic has
   subscribers outside the process (the middleware's count minus the local
   ones, re-read every 0.2 s of wall time), so ``ros2 topic echo``, Foxglove
@@ -39,7 +40,8 @@ import collections
 import time
 
 from rclpy.qos import DurabilityPolicy, QoSProfile
-from rclpy.serialization import serialize_message
+
+from ..recording.cdr import serialize
 
 EXTERNAL_RECHECK = 0.2  # wall time [s] between two reads of the middleware's subscriber count
 
@@ -69,7 +71,7 @@ class _Delivery:
 
     def bytes(self):
         if self.data is None:
-            self.data = serialize_message(self.msg)
+            self.data = serialize(self.msg)
         return self.data
 
 

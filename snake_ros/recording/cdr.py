@@ -1,0 +1,275 @@
+"""
+CDR serialisation of the node set's frequent messages, in Python, for recording.
+
+``rclpy.serialization.serialize_message`` converts the Python message into its
+C struct field by field before Fast CDR writes it: 9 us for a Clock, 15 us for
+a JointState, 54 us for the 10-pose PoseArray here. In the in-process bringup
+the recorder's subscriptions get the published message objects (the
+intra-process bus) and must serialise every one of them; :func:`serialize`
+writes the same bytes directly for the types published every control period
+(Clock, JointState, PoseStamped, TwistStamped, PoseArray, JointTrajectory) and
+calls ``serialize_message`` for every other type. Padding bytes are zero here;
+Fast CDR leaves them uninitialised (they differ from call to call), and
+``serialize_message`` returns a buffer of rmw's estimated size, which can end in
+a few bytes that are no part of the message: the two agree on every byte of the
+message (what the middleware sends, and what rosbag2 records).
+
+The encoding is plain CDR (XCDR1), little endian, with the ``00 01 00 00``
+encapsulation header, primitives aligned to their size relative to the end of
+that header, strings as uint32 length (with the NUL) + bytes + NUL, sequences
+as uint32 count + elements. At import each encoder is checked against
+``serialize_message`` on sample messages (empty and non-empty sequences, odd
+string lengths, see :func:`same_cdr`); an encoder that differs is not used.
+"""
+
+import array
+import struct
+
+from builtin_interfaces.msg import Duration, Time
+from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, Quaternion, Twist
+from geometry_msgs.msg import TwistStamped, Vector3
+from rclpy.serialization import deserialize_message, serialize_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Header
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+_ENCAPSULATION = b'\x00\x01\x00\x00'
+_ZEROS = b'\x00' * 8
+_pack_stamp = struct.Struct('<iI').pack
+_pack_u32 = struct.Struct('<I').pack
+_pack_7d = struct.Struct('<7d').pack
+_pack_6d = struct.Struct('<6d').pack
+
+
+_CACHE_SIZE = 256
+_STRINGS = {}
+_STRING = {}
+
+
+def _string_block(text):
+    """CDR bytes of one string: uint32 length with the NUL, the UTF-8 bytes, the NUL."""
+    block = _STRING.get(text)
+    if block is None:
+        data = text.encode('utf-8')
+        block = _pack_u32(len(data) + 1) + data + b'\x00'
+        if len(_STRING) >= _CACHE_SIZE:
+            _STRING.clear()
+        _STRING[text] = block
+    return block
+
+
+class _Buffer:
+    """Parts of a CDR payload and the offset of its end (after the encapsulation)."""
+
+    __slots__ = ('parts', 'offset')
+
+    def __init__(self):
+        self.parts = [_ENCAPSULATION]
+        self.offset = 0
+
+    def align(self, n):
+        pad = -self.offset % n
+        if pad:
+            self.parts.append(_ZEROS[:pad])
+            self.offset += pad
+
+    def raw(self, data):
+        self.parts.append(data)
+        self.offset += len(data)
+
+    def string(self, text):
+        self.align(4)
+        self.raw(_string_block(text))
+
+    def strings(self, texts):
+        # a sequence<string> starts 4-aligned, so its bytes depend on the texts only
+        self.align(4)
+        key = tuple(texts)
+        block = _STRINGS.get(key)
+        if block is None:
+            inner = _Buffer()
+            inner.parts = []
+            inner.raw(_pack_u32(len(key)))
+            for text in key:
+                inner.string(text)
+            block = b''.join(inner.parts)
+            if len(_STRINGS) >= _CACHE_SIZE:
+                _STRINGS.clear()
+            _STRINGS[key] = block
+        self.raw(block)
+
+    def doubles(self, values):
+        self.align(4)
+        self.raw(_pack_u32(len(values)))
+        if len(values):
+            self.align(8)
+            if not isinstance(values, array.array) or values.typecode != 'd':
+                values = array.array('d', values)
+            self.raw(values.tobytes())
+
+    def header(self, header):
+        stamp = header.stamp
+        self.raw(_pack_stamp(stamp.sec, stamp.nanosec))
+        self.string(header.frame_id)
+
+    def bytes(self):
+        return b''.join(self.parts)
+
+
+def _clock(msg):
+    return _ENCAPSULATION + _pack_stamp(msg.clock.sec, msg.clock.nanosec)
+
+
+def _joint_state(msg):
+    buf = _Buffer()
+    buf.header(msg.header)
+    buf.strings(msg.name)
+    buf.doubles(msg.position)
+    buf.doubles(msg.velocity)
+    buf.doubles(msg.effort)
+    return buf.bytes()
+
+
+def _pose_values(pose):
+    p, q = pose.position, pose.orientation
+    return p.x, p.y, p.z, q.x, q.y, q.z, q.w
+
+
+def _pose_stamped(msg):
+    buf = _Buffer()
+    buf.header(msg.header)
+    buf.align(8)
+    buf.raw(_pack_7d(*_pose_values(msg.pose)))
+    return buf.bytes()
+
+
+def _twist_stamped(msg):
+    buf = _Buffer()
+    buf.header(msg.header)
+    buf.align(8)
+    lin, ang = msg.twist.linear, msg.twist.angular
+    buf.raw(_pack_6d(lin.x, lin.y, lin.z, ang.x, ang.y, ang.z))
+    return buf.bytes()
+
+
+def _pose_array(msg):
+    buf = _Buffer()
+    buf.header(msg.header)
+    poses = msg.poses
+    buf.align(4)
+    buf.raw(_pack_u32(len(poses)))
+    if poses:
+        buf.align(8)
+        values = []
+        for pose in poses:
+            values.extend(_pose_values(pose))
+        buf.raw(array.array('d', values).tobytes())
+    return buf.bytes()
+
+
+def _joint_trajectory(msg):
+    buf = _Buffer()
+    buf.header(msg.header)
+    buf.strings(msg.joint_names)
+    points = msg.points
+    buf.align(4)
+    buf.raw(_pack_u32(len(points)))
+    for point in points:
+        buf.doubles(point.positions)
+        buf.doubles(point.velocities)
+        buf.doubles(point.accelerations)
+        buf.doubles(point.effort)
+        buf.align(4)
+        d = point.time_from_start
+        buf.raw(_pack_stamp(d.sec, d.nanosec))
+    return buf.bytes()
+
+
+def _samples():
+    """Sample messages per type for the import-time check (empty and odd-sized parts)."""
+    def header(k):
+        return Header(stamp=Time(sec=1234 + k, nanosec=5678 * k), frame_id='w' * k)
+
+    out = {Clock: [Clock(clock=Time(sec=s, nanosec=n)) for s, n in ((0, 0), (7, 999999999))]}
+    out[JointState] = [
+        JointState(header=header(k), name=[f'j{i}' * (1 + i % 3) for i in range(k)],
+                   position=[0.5 * i for i in range(k)],
+                   velocity=[-1.5 * i for i in range(k if k % 2 else 0)],
+                   effort=[2.0 ** -i for i in range(3 if k % 3 else 0)]) for k in range(6)]
+    out[PoseStamped] = [PoseStamped(header=header(k), pose=Pose(
+        position=Point(x=1.0 * k, y=-2.0, z=0.25),
+        orientation=Quaternion(x=0.1, y=0.2, z=0.3, w=0.9))) for k in range(4)]
+    out[TwistStamped] = [TwistStamped(header=header(k), twist=Twist(
+        linear=Vector3(x=1.0 * k, y=2.0, z=3.0),
+        angular=Vector3(x=-1.0, y=-2.0, z=-3.0 * k))) for k in range(4)]
+    out[PoseArray] = [PoseArray(header=header(k), poses=[Pose(
+        position=Point(x=0.1 * i, y=0.2 * i),
+        orientation=Quaternion(z=0.3, w=0.95)) for i in range(k)]) for k in range(5)]
+    out[JointTrajectory] = [JointTrajectory(
+        header=header(k), joint_names=[f'joint_{i}' for i in range(k)],
+        points=[JointTrajectoryPoint(positions=[0.1 * j] * k,
+                                     velocities=[0.2] * (k if j % 2 else 0),
+                                     accelerations=[0.3] * k, effort=[0.4] * (j % 2),
+                                     time_from_start=Duration(sec=j, nanosec=17 * j))
+                for j in range(k % 3)]) for k in range(5)]
+    return out
+
+
+def same_cdr(ours, reference, msg):
+    """
+    Return True if ``ours`` is the CDR of ``msg`` that ``reference`` (serialize_message) is.
+
+    ``ours`` must decode to ``msg`` and agree with ``reference`` byte for byte
+    except where it has zeros: Fast CDR leaves alignment padding uninitialised, and
+    rmw's serialize returns a buffer of the estimated size, which can end with a
+    few bytes that are not part of the message (``reference`` may be longer).
+    """
+    if len(ours) > len(reference) or deserialize_message(ours, type(msg)) != msg:
+        return False
+    return all(a == b or a == 0 for a, b in zip(ours, reference))
+
+
+def _checked():
+    encoders = {Clock: _clock, JointState: _joint_state, PoseStamped: _pose_stamped,
+                TwistStamped: _twist_stamped, PoseArray: _pose_array,
+                JointTrajectory: _joint_trajectory}
+    good = {}
+    try:
+        samples = _samples()
+    except Exception:  # noqa: B902 - unexpected generated code: no fast path at all
+        return good
+    for cls, encoder in encoders.items():
+        try:
+            if all(same_cdr(encoder(m), serialize_message(m), m) for m in samples[cls]):
+                good[cls] = encoder
+        except Exception:  # noqa: B902 - any surprise: serialize_message for this type
+            pass
+    return good
+
+
+ENCODERS = _checked()
+
+
+def serialize(msg):
+    """
+    Return the CDR bytes of ``msg``, as ``rclpy.serialization.serialize_message`` does.
+
+    Parameters
+    ----------
+    msg : ROS 2 message
+        Any message; the types in :data:`ENCODERS` are written here, the others
+        by ``serialize_message``.
+
+    Returns
+    -------
+    bytes
+
+    """
+    encoder = ENCODERS.get(type(msg))
+    if encoder is not None:
+        try:
+            return encoder(msg)
+        except (ValueError, TypeError, OverflowError, struct.error):
+            pass  # e.g. a string that is not UTF-8: rclpy's serialiser says what is wrong
+    return serialize_message(msg)
