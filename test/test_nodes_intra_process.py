@@ -117,3 +117,44 @@ def test_latched_raw_typed_and_destroyed_subscriptions(ros_context):
         assert bus.local_publishers('/gait/parameters') == 0
     finally:
         destroy(ex, [a, b])
+
+
+def test_recording_through_the_bus_records_every_published_message(ros_context, tmp_path):
+    """The four nodes on the bus, the monitor recording: the file holds all that was published."""
+    import collections
+
+    from snake_ros.bringup import create_nodes
+    from snake_ros.recording import BagReader
+
+    bus = IntraProcessBus()
+    published = collections.Counter()
+    publish = bus.publish
+
+    def counting(topic, msg):
+        published[topic] += 1
+        return publish(topic, msg)
+
+    bus.publish = counting
+    path = str(tmp_path / 'bus.mcap')
+    common = dict(n_links=5)
+    params = dict(sim_node=common, gait_node=common, controller_node=common,
+                  monitor_node=dict(common, record=True, record_path=path,
+                                    coefficients_source='given'))
+    nodes = create_nodes(ros_context, duration=1.0, node_params=params, intra_process=bus)
+    ex = SingleThreadedExecutor(context=ros_context)
+    for n in nodes.values():
+        ex.add_node(n)
+    spin = BusSpinner(bus, ex)
+    try:
+        sim = nodes['sim_node']
+        assert spin_until(spin, lambda: sim.finished, 120.0)
+        spin_for(spin, 0.3)
+        nodes['monitor_node'].on_exit()  # closes the recording
+    finally:
+        destroy(ex, list(nodes.values()))
+    with BagReader(path) as reader:
+        recorded = reader.counts()
+    loop = ('/clock', '/model_state', '/joint_states', '/cm_pose', '/cm_velocity',
+            '/link_poses', '/joint_references', '/joint_commands')
+    assert published['/model_state'] == 101  # t = 0 .. 1 s at 100 Hz
+    assert {t: recorded.get(t) for t in loop} == {t: published[t] for t in loop}
