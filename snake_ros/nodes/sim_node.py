@@ -14,6 +14,10 @@ Realtime: a steady wall-clock timer steps every dt / ``real_time_factor`` with
 the newest valid command; zero input (and a throttled warning) when that
 command is older than ``command_timeout`` in sim time.
 
+The outputs (joint_states, cm_pose, cm_velocity, link_poses) are built only when
+they have a subscriber (match counts re-read every ``OUTPUT_RECHECK`` s of wall
+time, at start and for the final state).
+
 The node ignores ``use_sim_time``: it is the clock source; every stamp it
 publishes is sim time.
 """
@@ -38,6 +42,7 @@ from .. import qos
 from ..core.plant import Diverged, Plant
 
 EXIT_DIVERGED = 2
+OUTPUT_RECHECK = 0.2  # wall time [s] between two reads of the outputs' subscriber counts
 
 
 class SimNode(IntraProcessMixin, Node):
@@ -97,6 +102,8 @@ class SimNode(IntraProcessMixin, Node):
         self._last_send = 0.0
         self._last_diag = 0.0
         self._latest = None  # (stamp ns, u) of the newest valid command (realtime)
+        self._listened_at = -float('inf')
+        self._listeners = (True, True, True, True)
         self._watchdog = self.create_timer(0.02, self._on_watchdog, clock=self._steady)
         self.get_logger().info(
             f'{self._model} model, N = {self._snake.n_links}, {self._snake.friction} friction, '
@@ -161,20 +168,43 @@ class SimNode(IntraProcessMixin, Node):
         ns = self._ns(self._k)
         self._pub_model.publish(convert.model_state_msg(ns, self._x, self._model,
                                                         self._snake.n_links, self._frame))
+        final = outputs is True
         if outputs is None:
             outputs = self._k % self._output_every == 0
         if outputs:
+            joints, pose, twist, links = self._listened(force=final)
+        if outputs and (joints or pose or twist or links):
             m = self._plant.measure(self._x)
-            self._pub_joints.publish(convert.joint_state_msg(ns, m['phi'], m['phidot'],
-                                                             self._u_applied))
-            self._pub_pose.publish(convert.pose_msg(ns, self._frame, m['cm'][0], m['cm'][1],
-                                                    m['heading']))
-            self._pub_twist.publish(convert.twist_msg(ns, self._frame, m['cm_velocity'][0],
-                                                      m['cm_velocity'][1], m['turn_rate']))
-            yaws = m.get('theta', np.full(self._snake.n_links, m['heading']))
-            self._pub_links.publish(convert.pose_array_msg(ns, self._frame,
-                                                           m['link_positions'], yaws))
+            if joints:
+                self._pub_joints.publish(convert.joint_state_msg(ns, m['phi'], m['phidot'],
+                                                                 self._u_applied))
+            if pose:
+                self._pub_pose.publish(convert.pose_msg(ns, self._frame, m['cm'][0],
+                                                        m['cm'][1], m['heading']))
+            if twist:
+                self._pub_twist.publish(convert.twist_msg(
+                    ns, self._frame, m['cm_velocity'][0], m['cm_velocity'][1], m['turn_rate']))
+            if links:
+                yaws = m.get('theta', np.full(self._snake.n_links, m['heading']))
+                self._pub_links.publish(convert.pose_array_msg(ns, self._frame,
+                                                               m['link_positions'], yaws))
         self._last_send = time.monotonic()
+
+    def _listened(self, force=False):
+        """
+        Return which outputs have subscribers: (joint_states, cm_pose, cm_velocity, link_poses).
+
+        Read from the middleware's match counts (every subscriber, in this process or
+        another) every ``OUTPUT_RECHECK`` s of wall time, or now with ``force``; an output
+        nobody listens to is not built.
+        """
+        now = time.monotonic()
+        if force or now - self._listened_at >= OUTPUT_RECHECK:
+            self._listened_at = now
+            self._listeners = tuple(
+                pub.get_subscription_count() > 0
+                for pub in (self._pub_joints, self._pub_pose, self._pub_twist, self._pub_links))
+        return self._listeners
 
     def _publish_diagnostics(self):
         level = DiagnosticStatus.ERROR if self.diverged else DiagnosticStatus.OK
@@ -192,6 +222,7 @@ class SimNode(IntraProcessMixin, Node):
     def _start(self):
         self._started = True
         self._publish_clock(0)
+        self._listened(force=True)
         self._publish_state()
         if self._mode == 'lockstep':
             self._waiting = True
