@@ -7,7 +7,8 @@ Usage::
 * lockstep, N = 10, at 100 Hz and 1 kHz: in-process (one executor, single and
   events; with the intra-process bus, and through the middleware side by side)
   and as four processes (the console scripts); the real-time factor is sim time /
-  wall time between the first and the last state.
+  wall time from the simulator's first step to its end, as sim_node logs it (in
+  process: as run_in_process measures it).
 * realtime mode at 500 Hz, in-process: the wall intervals between steps,
   median and p99 of |interval - period|.
 * the median JointState round trip between two processes (ping and echo, no
@@ -26,14 +27,12 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from rclpy.context import Context  # noqa: E402
-from rclpy.executors import SingleThreadedExecutor  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from snake_ros import qos  # noqa: E402
 from snake_ros.bringup import create_nodes, run_in_process, start_processes  # noqa: E402
 from snake_ros.bringup import stop_processes  # noqa: E402
 from snake_ros.config import default_config_path  # noqa: E402
-from snake_ros.nodes import convert  # noqa: E402
 from snake_ros.nodes.runner import make_executor  # noqa: E402
 
 
@@ -45,41 +44,31 @@ def lockstep_in_process(duration, rate, executor, domain, output_rate=0.0, intra
 
 
 def lockstep_processes(duration, rate, executor, domain, output_rate=0.0, monitor_params=None):
+    """
+    Real-time factor of the four console scripts in lockstep, as sim_node reports it.
+
+    sim_node logs its sim time over the wall time from its first step to the end
+    (its own steady clock: a listener's arrival times would include the listener's lag).
+    """
+    import re
+    import tempfile
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    node = rclpy.create_node('bench_probe', context=ctx)
-    arrivals = {}
-
-    def on_state(msg):
-        arrivals.setdefault(convert.stamp_to_ns(msg.header.stamp), time.perf_counter())
-
-    node.create_subscription(JointState, 'model_state', on_state, qos.STATE)
-    ex = SingleThreadedExecutor(context=ctx)
-    ex.add_node(node)
     procs = []
-    try:
-        procs = start_processes(default_config_path(), duration, env=env, executor=executor,
-                                node_params=dict(sim_node=dict(control_rate=float(rate),
-                                                               output_rate=float(output_rate),
-                                                               start_subscribers=1),
-                                                 monitor_node=dict(monitor_params or {})),
-                                stdout=open(os.devnull, 'w'), stderr=open(os.devnull, 'w'))
-        sim = procs[-1][1]
-        deadline = time.monotonic() + 600
-        while sim.poll() is None and time.monotonic() < deadline:
-            ex.spin_once(timeout_sec=0.05)
-        for _ in range(20):
-            ex.spin_once(timeout_sec=0.01)
-    finally:
-        stop_processes(procs, grace=3.0)
-        node.destroy_node()
-        ex.shutdown()
-        rclpy.shutdown(context=ctx)
-    if len(arrivals) < 2:
-        return float('nan')
-    ks = sorted(arrivals)[1:]  # from the first step on: the start waits for discovery
-    return (ks[-1] - ks[0]) * 1e-9 / (arrivals[ks[-1]] - arrivals[ks[0]])
+    with tempfile.TemporaryFile(mode='w+') as log:
+        try:
+            procs = start_processes(
+                default_config_path(), duration, env=env, executor=executor,
+                node_params=dict(sim_node=dict(control_rate=float(rate),
+                                               output_rate=float(output_rate)),
+                                 monitor_node=dict(monitor_params or {})),
+                stdout=log, stderr=log)
+            procs[-1][1].wait(timeout=600)
+        finally:
+            stop_processes(procs, grace=3.0)
+        log.seek(0)
+        found = re.findall(r'\[sim_node\]: stopped at .*\(([0-9.eE+-]+)x real time\)',
+                           log.read())
+    return float(found[-1]) if found else float('nan')
 
 
 def _echo(domain, executor):

@@ -103,6 +103,8 @@ class SimNode(IntraProcessMixin, Node):
         self._last_diag = 0.0
         self._latest = None  # (stamp ns, u) of the newest valid command (realtime)
         self._listened_at = -float('inf')
+        self._wall_first = None  # steady time of the first step [s]
+        self._wall_end = None
         self._listeners = (True, True, True, True)
         self._watchdog = self.create_timer(0.02, self._on_watchdog, clock=self._steady)
         self.get_logger().info(
@@ -235,6 +237,8 @@ class SimNode(IntraProcessMixin, Node):
         """Integrate [t_k, t_k+1) with ``u`` held; publish the new state."""
         self._waiting = False
         k = self._k
+        if self._wall_first is None:
+            self._wall_first = time.monotonic()
         self._publish_clock(k + 1)
         try:
             x = self._plant.step(self._x, u, self._dt, t=self._t(k))
@@ -264,10 +268,13 @@ class SimNode(IntraProcessMixin, Node):
         self._waiting = False
         if self._step_timer is not None:
             self._step_timer.cancel()
+        self._wall_end = time.monotonic()
         self._publish_diagnostics()
         c = self.counters
+        speed = (f', {self.wall_time:.4g} s wall from the first step '
+                 f'({self.real_time_factor:.3g}x real time)') if self.wall_time else ''
         self.get_logger().info(
-            f'stopped at t = {self.t:.6g} s after {c["steps"]} steps: '
+            f'stopped at t = {self.t:.6g} s after {c["steps"]} steps{speed}: '
             f'CM ({self._x[self._snake.n_links]:.6g}, {self._x[self._snake.n_links + 1]:.6g})'
             f' m, rejected commands {c["rejected_commands"]}, '
             f'command timeouts {c["command_timeouts"]}, resent states {c["resent_states"]}, '
@@ -340,6 +347,19 @@ class SimNode(IntraProcessMixin, Node):
         if now - self._last_diag >= 1.0:
             self._last_diag = now
             self._publish_diagnostics()
+
+    @property
+    def wall_time(self):
+        """Wall time [s] from the first step to the end (so far), or 0.0 before it."""
+        if self._wall_first is None:
+            return 0.0
+        return (self._wall_end or time.monotonic()) - self._wall_first
+
+    @property
+    def real_time_factor(self):
+        """Sim time over wall time since the first step (nan before it)."""
+        wall = self.wall_time
+        return self.t / wall if wall > 0 else float('nan')
 
     def exit_code(self):
         """0, or 2 if the plant diverged."""
