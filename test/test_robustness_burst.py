@@ -64,8 +64,16 @@ def test_burst_of_bad_gait_inputs(ros_context, ros_env):
         assert proc.poll() is None, 'gait_node died under the burst'
         # still publishing, with the gait it had
         n0 = len(refs)
-        clock.publish(convert.clock_msg(convert.sec_to_ns(0.01 * (k + 1))))
-        assert spin_until(ex, lambda: len(refs) > n0, 10.0)
+        tick = convert.clock_msg(convert.sec_to_ns(0.01 * (k + 1)))
+
+        def answered():
+            # the gait takes /clock best effort: resend the tick until it answers
+            if len(refs) > n0:
+                return True
+            clock.publish(tick)
+            return False
+
+        assert spin_until(ex, answered, 10.0)
         last = json.loads(params[-1].data)
         assert last['frequency'] == omega
     finally:
