@@ -13,7 +13,7 @@ Subcommands::
     snake-ros simulate       the paper's Section VI run (complex or simplified model)
     snake-ros optimal-delta  the maximiser of k_delta (26) for N links
     snake-ros predict        the averaged steady state (28) of the simplified model
-    snake-ros demo           the paper's N = 10 case (later: the ROS 2 node set in-process)
+    snake-ros demo           the paper's N = 10 case: the ROS 2 node set in-process, recorded
     snake-ros bringup | replay | analyze | render | reproduce
                              provided by other modules, loaded on demand (see PLUGINS)
 
