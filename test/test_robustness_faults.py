@@ -94,9 +94,16 @@ def test_controller_killed_realtime_zero_torque(ros_context, ros_env, tmp_path):
         _kill(procs[1][1])
         spin_until(ex, lambda: False, 1.5)
         last_cmd = max(convert.stamp_to_ns(m.header.stamp) for m in cmds)
-        after = [(ns, e) for ns, e in _effort_at(joints) if ns > last_cmd]
+        efforts = _effort_at(joints)
+        after = [(ns, e) for ns, e in efforts if ns > last_cmd]
         zero = [ns for ns, e in after if np.all(e == 0)]
         assert zero, 'the input never went to zero'
+        # the probe can miss the last commands (the killed writer takes them along); the
+        # simulator's own record is the input it held: the run of equal efforts before zero
+        before = [(ns, e) for ns, e in efforts if ns < zero[0]]
+        held = before[-1][1]
+        start = next(ns for ns, e in reversed(before) if not np.array_equal(e, held))
+        last_cmd = max(last_cmd, start)  # efforts at t_k+1 show the command stamped t_k
         # within its command timeout (+ one period for the hold, + one of slack)
         assert (zero[0] - last_cmd) * 1e-9 <= timeout + 0.02 + 1e-9
         assert all(np.all(e == 0) for ns, e in after if ns >= zero[0])
