@@ -13,6 +13,7 @@ against it.
 """
 
 from collections import namedtuple
+from functools import lru_cache
 
 import numpy as np
 
@@ -58,11 +59,18 @@ def joint_angles(theta):
     return theta[..., 1:] - theta[..., :-1]
 
 
+@lru_cache(maxsize=64)
+def _scaled_kt(n_links, half_length):
+    """-l K^T (read-only), computed once per robot: the simulator asks every period."""
+    a = -half_length * matrices(n_links).K.T
+    a.flags.writeable = False
+    return a
+
+
 def link_positions(theta, p, params):
     """Link CM positions (X, Y), each shape (N,) [m]: X = -l K^T cos(theta) + e p_x."""
-    mats = matrices(params.n_links)
-    lh = params.half_length
-    return -lh * mats.K.T @ np.cos(theta) + p[0], -lh * mats.K.T @ np.sin(theta) + p[1]
+    a = _scaled_kt(params.n_links, params.half_length)
+    return a @ np.cos(theta) + p[0], a @ np.sin(theta) + p[1]
 
 
 def link_velocities(theta, thetadot, pdot, params):

@@ -58,7 +58,6 @@ class Plant:
         if model == 'complex':
             self._kind = kernels.KIND_FULL
             self._data = kernels.full_data(snake)
-            self._lkt = -snake.half_length * matrices(n).K.T
         else:
             self._kind = kernels.KIND_SIMPLIFIED
             self._data = kernels.simplified_data(n, self.coeffs, snake.mass)
@@ -148,16 +147,13 @@ class Plant:
         """
         n = self.n_links
         if self.model == 'complex':
-            # cm.link_positions with -l K^T cached: the node calls this every period
-            x = np.asarray(x, float)
-            theta, thetadot = x[:n], x[n + 2:2 * n + 2]
+            v = cm.state_views(np.asarray(x, float), n)
             links = np.empty((n, 2))
-            links[:, 0] = self._lkt @ np.cos(theta) + x[n]
-            links[:, 1] = self._lkt @ np.sin(theta) + x[n + 1]
-            return dict(phi=theta[1:] - theta[:-1], phidot=thetadot[1:] - thetadot[:-1],
-                        cm=x[n:n + 2].copy(), heading=float(theta.sum()) / n,
-                        cm_velocity=x[2 * n + 2:].copy(), turn_rate=float(thetadot.sum()) / n,
-                        theta=theta.copy(), link_positions=links)
+            links[:, 0], links[:, 1] = cm.link_positions(v.theta, v.p, self.snake)
+            return dict(phi=cm.joint_angles(v.theta), phidot=cm.joint_angles(v.thetadot),
+                        cm=v.p.copy(), heading=float(v.theta.sum()) / n,
+                        cm_velocity=v.pdot.copy(), turn_rate=float(v.thetadot.sum()) / n,
+                        theta=v.theta.copy(), link_positions=links)
         v = sm.state_views(x, n)
         c, s = np.cos(v.theta), np.sin(v.theta)
         vel = np.array([v.v_t * c - v.v_n * s, v.v_t * s + v.v_n * c])
