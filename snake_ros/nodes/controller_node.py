@@ -23,7 +23,6 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 
@@ -57,10 +56,7 @@ class ControllerNode(IntraProcessMixin, Node):
     def __init__(self, **kwargs):
         super().__init__(kwargs.pop('node_name', self.NODE_NAME), **kwargs)
         P.declare(self, self.PARAMETERS)
-        if self.get_parameter('use_sim_time').value:
-            # it runs on the stamps of the states it answers, never on its clock: no time
-            # source, which saves taking every /clock message
-            self.set_parameters([Parameter('use_sim_time', value=False)])
+        P.without_time_source(self)  # it runs on the stamps of the states it answers
         self._last_ns = 0
         self.counters = dict(commands=0, rejected_states=0, rejected_references=0,
                              failed=0)

@@ -104,10 +104,7 @@ class GaitNode(IntraProcessMixin, Node):
     def __init__(self, **kwargs):
         super().__init__(kwargs.pop('node_name', self.NODE_NAME), **kwargs)
         P.declare(self, self.PARAMETERS, read_only=('n_links',))
-        if self.get_parameter('use_sim_time').value:
-            # its time is the /clock it subscribes to itself: a time source would take every
-            # /clock message a second time
-            self.set_parameters([Parameter('use_sim_time', value=False)])
+        P.without_time_source(self)  # its time is the /clock it subscribes to itself
         self.rejected = 0
         self._gait = None
         self._last_ns = None

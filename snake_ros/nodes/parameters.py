@@ -19,6 +19,7 @@ import math
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from rclpy.exceptions import ParameterException
+from rclpy.parameter import Parameter
 
 from ..config import GAIT_KEYS, SNAKE_KEYS
 from ..core.control import LAWS, PDGains
@@ -229,6 +230,18 @@ def coeffs_from(values):
         return SimplifiedCoeffs(**{k: values[k] for k in COEFF_PARAMS})
     except (ValueError, TypeError) as exc:
         raise ParameterError(str(exc)) from None
+
+
+def without_time_source(node):
+    """
+    Set the node's ``use_sim_time`` false if it is true.
+
+    For the nodes that never read their node clock (they run on the stamps of
+    the messages they take, or are the clock source): a time source would only
+    take every ``/clock`` message once more.
+    """
+    if node.get_parameter('use_sim_time').value:
+        node.set_parameters([Parameter('use_sim_time', value=False)])
 
 
 def install(node, names, validate, apply):

@@ -30,7 +30,6 @@ from geometry_msgs.msg import PoseArray, PoseStamped, TwistStamped
 import numpy as np
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 
@@ -74,9 +73,7 @@ class SimNode(IntraProcessMixin, Node):
     def __init__(self, **kwargs):
         super().__init__(kwargs.pop('node_name', self.NODE_NAME), **kwargs)
         P.declare(self, self.PARAMETERS, read_only=self.READ_ONLY)
-        if self.get_parameter('use_sim_time').value:
-            # the clock source must not follow its own /clock (and saves a subscription)
-            self.set_parameters([Parameter('use_sim_time', value=False)])
+        P.without_time_source(self)  # the clock source must not follow its own /clock
         self.finished = False
         self.diverged = False
         self._plant = None
