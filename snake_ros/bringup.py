@@ -284,7 +284,7 @@ def run_in_process(config=None, duration=10.0, namespace=None, executor='events'
     import rclpy
     from rclpy.context import Context
 
-    from .nodes.intra_process import IntraProcessBus
+    from .nodes.intra_process import BusExecutor, IntraProcessBus
     from .nodes.runner import make_executor
 
     config = config or default_config_path()
@@ -299,8 +299,7 @@ def run_in_process(config=None, duration=10.0, namespace=None, executor='events'
         ex = make_executor(executor, context)
         for node in nodes.values():
             ex.add_node(node)
-        spin_once = ex.spin_once if bus is None else (
-            lambda timeout_sec: bus.spin_once(ex, timeout_sec))
+        spin_once = (ex if bus is None else BusExecutor(bus, ex)).spin_once
         sim = nodes['sim_node']
         t_start = None
         deadline = None if timeout is None else time.monotonic() + timeout

@@ -5,22 +5,12 @@ from rclpy.node import Node
 from rclpy.serialization import deserialize_message, serialize_message
 from ros_helpers import destroy, spin_for, spin_until
 from snake_ros import qos
-from snake_ros.nodes.intra_process import IntraProcessBus, IntraProcessMixin
+from snake_ros.nodes.intra_process import BusExecutor, IntraProcessBus, IntraProcessMixin
 from std_msgs.msg import Float64, String
 
 
 class BusNode(IntraProcessMixin, Node):
     """A bare node on a bus."""
-
-
-class BusSpinner:
-    """``spin_once`` through the bus, for the ros_helpers loops."""
-
-    def __init__(self, bus, executor):
-        self.bus, self.executor = bus, executor
-
-    def spin_once(self, timeout_sec=None):
-        self.bus.spin_once(self.executor, timeout_sec)
 
 
 def setup(ctx, *names):
@@ -29,7 +19,7 @@ def setup(ctx, *names):
     ex = SingleThreadedExecutor(context=ctx)
     for n in nodes:
         ex.add_node(n)
-    return bus, nodes, ex, BusSpinner(bus, ex)
+    return bus, nodes, ex, BusExecutor(bus, ex)
 
 
 def test_local_delivery_is_the_published_object_once(ros_context):
@@ -144,7 +134,7 @@ def test_recording_through_the_bus_records_every_published_message(ros_context, 
     ex = SingleThreadedExecutor(context=ros_context)
     for n in nodes.values():
         ex.add_node(n)
-    spin = BusSpinner(bus, ex)
+    spin = BusExecutor(bus, ex)
     try:
         sim = nodes['sim_node']
         assert spin_until(spin, lambda: sim.finished, 120.0)

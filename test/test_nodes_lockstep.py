@@ -12,26 +12,13 @@ from snake_ros.core.control import PDGains
 from snake_ros.core.params import GaitParams, SnakeParams
 from snake_ros.core.simulate import run_held
 from snake_ros.nodes import convert
-from snake_ros.nodes.intra_process import IntraProcessBus, IntraProcessMixin
+from snake_ros.nodes.intra_process import BusExecutor, IntraProcessBus, IntraProcessMixin
 
 DURATION = 2.0
 
 
 class BusProbe(IntraProcessMixin, Probe):
     """The probe on the nodes' intra-process bus."""
-
-
-class BusExecutor:
-    """An executor whose ``spin_once`` goes through the bus."""
-
-    def __init__(self, bus, executor):
-        self.bus, self.executor = bus, executor
-
-    def spin_once(self, timeout_sec=None):
-        self.bus.spin_once(self.executor, timeout_sec)
-
-    def __getattr__(self, name):
-        return getattr(self.executor, name)
 
 
 def run_lockstep(ctx, namespace=None, params=None, intra_process=False):

@@ -24,13 +24,14 @@ then
   topic, a publisher in another process is not heard.
 
 Transient-local topics keep their last ``depth`` messages on the bus and a
-later local subscription gets them, as from the middleware. The queue is
-FIFO and drained by :meth:`IntraProcessBus.spin_once` (used instead of
-``executor.spin_once``), which runs the queued callbacks for up to
-``budget`` seconds of wall time and gives the executor (timers, middleware
-messages) a turn at least once per budget. rclpy's executors cannot do this
-themselves: the EventsExecutor of this build rejects guard conditions, and a
-guard-condition wake-up of the SingleThreadedExecutor costs about 0.2 ms.
+later local subscription gets them, as from the middleware. The queue is FIFO
+and drained by :meth:`IntraProcessBus.spin_once` (used instead of
+``executor.spin_once``; :class:`BusExecutor` wraps an executor so), which runs
+the queued callbacks for up to ``budget`` seconds of wall time and gives the
+executor (timers, middleware messages) a turn at least once per budget. rclpy's
+executors cannot do this themselves: the EventsExecutor of this build rejects
+guard conditions, and a guard-condition wake-up of the SingleThreadedExecutor
+costs about 0.2 ms.
 
 A published message must not be changed after ``publish`` (every local
 subscriber gets the same object), as with rclcpp's shared ``const`` messages.
@@ -49,10 +50,9 @@ EXTERNAL_RECHECK = 0.2  # wall time [s] between two reads of the middleware's su
 class _LocalSubscription:
     """One subscription registered on the bus."""
 
-    __slots__ = ('topic', 'msg_type', 'callback', 'raw', 'handle', 'active')
+    __slots__ = ('msg_type', 'callback', 'raw', 'handle', 'active')
 
-    def __init__(self, topic, msg_type, callback, raw, handle):
-        self.topic = topic
+    def __init__(self, msg_type, callback, raw, handle):
         self.msg_type = msg_type
         self.callback = callback
         self.raw = raw
@@ -125,7 +125,7 @@ class IntraProcessBus:
 
     def add_subscription(self, topic, msg_type, callback, raw=False, handle=None):
         """Register a subscription; queue the latched messages of ``topic`` for it."""
-        sub = _LocalSubscription(topic, msg_type, callback, raw, handle)
+        sub = _LocalSubscription(msg_type, callback, raw, handle)
         self._subs[topic].append(sub)
         for delivery in self._latched.get(topic, ()):
             self._queue.append((sub, delivery))
@@ -133,13 +133,13 @@ class IntraProcessBus:
 
     def remove_subscription(self, handle):
         """Unregister the local subscription whose middleware subscription is ``handle``."""
-        for topic, subs in list(self._subs.items()):
-            for sub in subs:
-                if sub.handle is handle:
-                    sub.active = False
-            subs[:] = [s for s in subs if s.active]
-            if not subs:
-                del self._subs[topic]
+        subs = self._subs.get(handle.topic_name, [])
+        for sub in subs:
+            if sub.handle is handle:
+                sub.active = False  # a delivery already queued for it is skipped
+        subs[:] = [sub for sub in subs if sub.active]
+        if not subs:
+            self._subs.pop(handle.topic_name, None)
 
     def local_publishers(self, topic):
         """Return the number of local publishers on ``topic``."""
@@ -223,6 +223,26 @@ class IntraProcessBus:
             self.ignored += 1
             return True
         return False
+
+
+class BusExecutor:
+    """
+    An executor whose ``spin_once`` goes through a bus: hand it to loops written for executors.
+
+    Everything else (``add_node``, ``remove_node``, ``shutdown``, ...) is the
+    wrapped executor's.
+    """
+
+    def __init__(self, bus, executor):
+        self.bus = bus
+        self.executor = executor
+
+    def spin_once(self, timeout_sec=None):
+        """Run :meth:`IntraProcessBus.spin_once` with the wrapped executor."""
+        self.bus.spin_once(self.executor, timeout_sec)
+
+    def __getattr__(self, name):
+        return getattr(self.executor, name)
 
 
 class IntraProcessPublisher:
