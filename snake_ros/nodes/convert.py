@@ -291,8 +291,7 @@ def pose_array_msg(ns, frame_id, positions, yaws):
     msg = PoseArray()
     msg.header.stamp = ns_to_stamp(ns)
     msg.header.frame_id = frame_id
-    sin, cos = math.sin, math.cos
-    msg.poses = [planar_pose(px, py, sin(0.5 * yaw), cos(0.5 * yaw)) for (px, py), yaw in zip(
+    msg.poses = [planar_pose(px, py, *yaw_to_quaternion(yaw)[2:]) for (px, py), yaw in zip(
         np.asarray(positions, float).tolist(), np.asarray(yaws, float).tolist())]
     return msg
 
