@@ -64,8 +64,8 @@ class _Buffer:
 
     __slots__ = ('parts', 'offset')
 
-    def __init__(self):
-        self.parts = [_ENCAPSULATION]
+    def __init__(self, encapsulated=True):
+        self.parts = [_ENCAPSULATION] if encapsulated else []
         self.offset = 0
 
     def align(self, n):
@@ -88,8 +88,7 @@ class _Buffer:
         key = tuple(texts)
         block = _STRINGS.get(key)
         if block is None:
-            inner = _Buffer()
-            inner.parts = []
+            inner = _Buffer(encapsulated=False)
             inner.raw(_pack_u32(len(key)))
             for text in key:
                 inner.string(text)
