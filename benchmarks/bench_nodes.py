@@ -71,30 +71,40 @@ def lockstep_processes(duration, rate, executor, domain, output_rate=0.0, monito
     return float(found[-1]) if found else float('nan')
 
 
+class _Endpoint:
+    """One end of :func:`round_trip`: a context, a node publishing ``out`` and taking ``inp``."""
+
+    def __init__(self, domain, executor, name, out, inp, on_message):
+        self.ctx = Context()
+        rclpy.init(context=self.ctx, domain_id=domain)
+        self.node = rclpy.create_node(name, context=self.ctx)
+        self.pub = self.node.create_publisher(JointState, out, qos.STATE)
+        self.node.create_subscription(JointState, inp, on_message, qos.STATE)
+        self.ex = make_executor(executor, self.ctx)
+        self.ex.add_node(self.node)
+
+    def close(self):
+        self.node.destroy_node()
+        self.ex.shutdown()
+        rclpy.shutdown(context=self.ctx)
+
+
 def _echo(domain, executor):
     """The far end of :func:`round_trip`: answer every ping with the same message."""
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    node = rclpy.create_node('bench_echo', context=ctx)
-    pub = node.create_publisher(JointState, 'pong', qos.STATE)
     done = []
 
     def on_ping(msg):
-        pub.publish(msg)
+        end.pub.publish(msg)
         if msg.header.frame_id == 'stop':
             done.append(True)
 
-    node.create_subscription(JointState, 'ping', on_ping, qos.STATE)
-    ex = make_executor(executor, ctx)
-    ex.add_node(node)
+    end = _Endpoint(domain, executor, 'bench_echo', 'pong', 'ping', on_ping)
     deadline = time.monotonic() + 120
     while not done and time.monotonic() < deadline:
-        ex.spin_once(timeout_sec=0.1)
+        end.ex.spin_once(timeout_sec=0.1)
     for _ in range(10):
-        ex.spin_once(timeout_sec=0.01)
-    node.destroy_node()
-    ex.shutdown()
-    rclpy.shutdown(context=ctx)
+        end.ex.spin_once(timeout_sec=0.01)
+    end.close()
 
 
 def round_trip(domain, executor='events', count=3000):
@@ -109,10 +119,6 @@ def round_trip(domain, executor='events', count=3000):
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
     echo = subprocess.Popen([sys.executable, os.path.abspath(__file__), '--echo', str(domain),
                              '--echo-executor', executor], env=env)
-    ctx = Context()
-    rclpy.init(context=ctx, domain_id=domain)
-    node = rclpy.create_node('bench_ping', context=ctx)
-    pub = node.create_publisher(JointState, 'ping', qos.STATE)
     times = []
 
     def on_pong(msg):
@@ -124,9 +130,8 @@ def round_trip(domain, executor='events', count=3000):
         if len(times) <= count:
             pub.publish(out)
 
-    node.create_subscription(JointState, 'pong', on_pong, qos.STATE)
-    ex = make_executor(executor, ctx)
-    ex.add_node(node)
+    end = _Endpoint(domain, executor, 'bench_ping', 'ping', 'pong', on_pong)
+    node, pub, ex = end.node, end.pub, end.ex
     try:
         deadline = time.monotonic() + 60
         while (pub.get_subscription_count() < 1 or node.count_publishers('pong') < 1) and \
@@ -141,9 +146,7 @@ def round_trip(domain, executor='events', count=3000):
             ex.spin_once(timeout_sec=0.1)
     finally:
         echo.wait(timeout=30)
-        node.destroy_node()
-        ex.shutdown()
-        rclpy.shutdown(context=ctx)
+        end.close()
     return float(np.median(np.diff(times)) * 1e3)
 
 
