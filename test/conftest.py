@@ -68,3 +68,23 @@ def ros_env(domain_id):
     env['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
     env['PYTHONUNBUFFERED'] = '1'
     return env
+
+
+@pytest.fixture(scope='session', autouse=True)
+def compiled_kernels():
+    """
+    Compile the numba kernels the nodes call once, before the first test.
+
+    On a fresh clone the cache is empty and the first step takes 20-30 s to
+    compile; inside a node's callback that would run past a test's bounded wait.
+    """
+    import numpy as np
+
+    from snake_ros.core import complex_model, control
+    from snake_ros.core.params import SnakeParams
+    from snake_ros.core.plant import Plant
+
+    snake = SnakeParams()
+    x = complex_model.straight_state(snake)
+    Plant(snake).step(x, np.zeros(snake.n_links - 1), 0.01)
+    control.linearizing_torques(x, np.zeros(snake.n_links - 1), snake)

@@ -150,6 +150,25 @@ def test_kernel_full_rhs_equals_numpy(n, law):
         assert np.abs(out - ref).max() <= 1e-12 * scale
 
 
+def test_kernels_on_a_non_finite_state_give_nan_not_an_exception():
+    """A NaN in the state makes full_rhs and linearizing_torques NaN; they do not raise.
+
+    The mass matrix cannot be factored then, and the integrator must see NaN (it
+    shrinks the step, then reports a failure) rather than a LinAlgError.
+    """
+    snake = _snake(5)
+    data = kernels.full_data(snake, np.full(4, 0.1))
+    x = _random_state(np.random.default_rng(4), 5)
+    x[1] = np.nan
+    out = np.zeros(snake.state_size)
+    kernels.full_rhs(0.0, x, data, out)
+    assert np.isnan(out[7:12]).all()  # the link accelerations
+    u = np.zeros(4)
+    kernels.linearizing_torques(x, np.zeros(4), data, u)
+    assert np.isnan(u).all()
+    assert kernels.all_finite(np.ones((2, 3))) and not kernels.all_finite(np.array([0, np.inf]))
+
+
 # --- the partial feedback linearisation ----------------------------------------
 
 @pytest.mark.parametrize('law', sorted(LAWS))
@@ -362,8 +381,11 @@ def test_run_complex_default_is_the_paper_run():
 def test_dopri5_is_scipy_rk45(law, tol):
     """The compiled DOPRI5 is scipy's RK45: same nfev, same states (1e-10 abs).
 
-    kernels.dopri5(KIND_FULL) and solve_ivp(method='RK45') on the held-torque model.
-    The motion is kept tame (small torques, 2 s): with large torques the links spin
+    kernels.dopri5(KIND_FULL) and solve_ivp(method='RK45') on the held-torque model,
+    both on kernels.full_rhs, so that only the integrators differ (full_rhs against
+    complex_model.rhs is test_kernel_full_rhs_equals_numpy: the two solve M
+    thetaddot = ... by Cholesky and by LU, and at rtol 1e-3 the smooth Coulomb run
+    grows those last-bit differences to about 3e-10 over 2 s). The motion is kept tame (small torques, 2 s): with large torques the links spin
     up, the motion becomes chaotic and 1-ulp differences of the two right-hand sides
     legitimately flip an accept/reject decision. The smooth Coulomb case starts from
     rest for the same reason (at rtol 1e-3 a random start puts an error norm within
@@ -382,8 +404,13 @@ def test_dopri5_is_scipy_rk45(law, tol):
     data = kernels.full_data(snake, u)
     y_end, ys, stats = kernels.dopri5(kernels.KIND_FULL, 0.0, x0, 2.0, tol, tol, np.inf,
                                       t_eval, data)
-    sol = solve_ivp(cm.rhs, (0.0, 2.0), x0, method='RK45', rtol=tol, atol=tol, t_eval=t_eval,
-                    args=(u, snake))
+
+    def f(t, x):
+        out = np.empty_like(x)
+        kernels.full_rhs(t, x, data, out)
+        return out
+
+    sol = solve_ivp(f, (0.0, 2.0), x0, method='RK45', rtol=tol, atol=tol, t_eval=t_eval)
     assert stats[3] == 0 and sol.success
     assert stats[2] > 0 or tol < 1e-6  # the step control was exercised (rejections)
     assert stats[0] == sol.nfev

@@ -159,6 +159,97 @@ def _mass_and_bias(x, data, M, r):
 
 
 @nb.njit(cache=True)
+def _cholesky(M):
+    """
+    Factor the symmetric positive definite ``M`` in place: M = L L^T, L in the lower triangle.
+
+    Reads only the lower triangle. Returns False, leaving ``M`` partly
+    overwritten, when a pivot is not positive (or not finite).
+    """
+    n = M.shape[0]
+    for j in range(n):
+        d = M[j, j]
+        for k in range(j):
+            d -= M[j, k] * M[j, k]
+        if not d > 0.0:
+            return False
+        d = math.sqrt(d)
+        M[j, j] = d
+        for i in range(j + 1, n):
+            a = M[i, j]
+            for k in range(j):
+                a -= M[i, k] * M[j, k]
+            M[i, j] = a / d
+    return True
+
+
+@nb.njit(cache=True)
+def _cholesky_solve(L, b):
+    """Overwrite ``b`` with the solution of L L^T x = b, ``L`` from :func:`_cholesky`."""
+    n = L.shape[0]
+    for i in range(n):
+        a = b[i]
+        for k in range(i):
+            a -= L[i, k] * b[k]
+        b[i] = a / L[i, i]
+    for i in range(n - 1, -1, -1):
+        a = b[i]
+        for k in range(i + 1, n):
+            a -= L[k, i] * b[k]
+        b[i] = a / L[i, i]
+
+
+@nb.njit(cache=True)
+def _mass_matrix_factor(x, data, M, r):
+    """
+    Fill r (:func:`_mass_and_bias`) and the Cholesky factor of M(theta) into ``M``.
+
+    M(theta) is symmetric positive definite for J > 0 (its kinetic energy has
+    J thetadot^T thetadot in it). Returns False when the factorisation fails
+    (a non-finite state); ``M`` then holds M(theta) itself, unfactored.
+    """
+    _mass_and_bias(x, data, M, r)
+    if _cholesky(M):
+        return True
+    _mass_and_bias(x, data, M, r)
+    return False
+
+
+@nb.njit(cache=True)
+def all_finite(a):
+    """Return True if every entry of the float array ``a`` is finite (``np.isfinite(a).all()``)."""
+    for v in a.flat:
+        if not math.isfinite(v):
+            return False
+    return True
+
+
+@nb.njit(cache=True)
+def complex_speeds(x, n):
+    """
+    Return (finite, joint rate, CM speed) of a complex-model state ``x`` (2N + 4).
+
+    ``finite``: every entry of ``x`` is finite; joint rate: max |phidot_i| =
+    max |thetadot_i - thetadot_{i+1}| [rad/s]; CM speed: |pdot| [m/s].
+    """
+    finite = all_finite(x)
+    rate = 0.0
+    for i in range(n - 1):
+        r = abs(x[n + 2 + i + 1] - x[n + 2 + i])
+        if r > rate or r != r:
+            rate = r
+    return finite, rate, math.hypot(x[2 * n + 2], x[2 * n + 3])
+
+
+@nb.njit(cache=True)
+def _solve_or_nan(A, b):
+    """np.linalg.solve(A, b), or NaN everywhere when ``A`` or ``b`` is not finite."""
+    if all_finite(A) and all_finite(b):
+        return np.linalg.solve(A, b)
+    return np.full(b.shape, np.nan)
+
+
+@nb.njit(cache=True)
 def full_rhs(t, x, data, out):
     """Complex model (4) with held torques. data = (par, K, V, Dbar, vec, work), u = vec[0]."""
     par, K, V, Dbar, vec, work = data
@@ -166,14 +257,18 @@ def full_rhs(t, x, data, out):
     n = K.shape[0]
     M = np.empty((n, n))
     r = work[4]
-    _mass_and_bias(x, data, M, r)
+    factored = _mass_matrix_factor(x, data, M, r)
     for i in range(n):
         # M thetaddot = r - D^T u, (D^T u)_i = u_i - u_{i-1}
         if i < n - 1:
             r[i] -= u[i]
         if i > 0:
             r[i] += u[i - 1]
-    acc = np.linalg.solve(M, r)
+    if factored:
+        _cholesky_solve(M, r)
+        acc = r
+    else:
+        acc = _solve_or_nan(M, r)
     for i in range(n + 2):
         out[i] = x[n + 2 + i]
     for i in range(n):
@@ -942,23 +1037,56 @@ def linearizing_torques(x, ubar, data, out):
     n = K.shape[0]
     nj = n - 1
     M = np.empty((n, n))
-    rhs = np.zeros((n, n))  # columns: D^T (N-1 of them), then r
     r = work[4]
-    _mass_and_bias(x, data, M, r)
+    if not _mass_matrix_factor(x, data, M, r):
+        _linearizing_torques_lu(M, r, ubar, out)
+        return
+    # X = M^-1 D^T column by column ((D^T)_{i,k} = 1 if i == k, -1 if i == k + 1),
+    # then A = D M^-1 D^T (symmetric positive definite) and b = ubar + D M^-1 r
+    X = np.zeros((n, n))
+    for k in range(nj):
+        X[k, k] = 1.0
+        X[k + 1, k] = -1.0
+        _cholesky_solve(M, X[:, k])
+    col = work[5]
+    for i in range(n):
+        col[i] = r[i]
+    _cholesky_solve(M, col)
+    A = np.empty((nj, nj))
+    b = work[6, :nj]
+    for i in range(nj):
+        for k in range(nj):
+            A[i, k] = X[i, k] - X[i + 1, k]
+        b[i] = ubar[i] + col[i] - col[i + 1]
+    if _cholesky(A):
+        _cholesky_solve(A, b)
+        for i in range(nj):
+            out[i] = b[i]
+    else:
+        u = _solve_or_nan(A, b)
+        for i in range(nj):
+            out[i] = u[i]
+
+
+@nb.njit(cache=True)
+def _linearizing_torques_lu(M, r, ubar, out):
+    """:func:`linearizing_torques` by LU for an ``M`` Cholesky could not factor; NaN if not finite."""
+    n = M.shape[0]
+    nj = n - 1
+    rhs = np.zeros((n, n))  # columns: D^T (N-1 of them), then r
     for i in range(n):
         rhs[i, nj] = r[i]
-        # D^T has (D^T)_{i,k} = 1 if i == k, -1 if i == k + 1
         if i < nj:
             rhs[i, i] = 1.0
         if i > 0:
             rhs[i, i - 1] = -1.0
-    X = np.linalg.solve(M, rhs)
+    X = _solve_or_nan(M, rhs)
     A = np.empty((nj, nj))
     b = np.empty(nj)
     for i in range(nj):
         for k in range(nj):
             A[i, k] = X[i, k] - X[i + 1, k]
         b[i] = ubar[i] + X[i, nj] - X[i + 1, nj]
-    u = np.linalg.solve(A, b)
+    u = _solve_or_nan(A, b)
     for i in range(nj):
         out[i] = u[i]

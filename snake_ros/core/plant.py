@@ -99,13 +99,13 @@ class Plant:
             raise ValueError(f'state must have shape ({self.state_size},), got {x.shape}')
         if u.shape != (self.n_links - 1,):
             raise ValueError(f'input must have shape ({self.n_links - 1},), got {u.shape}')
-        if not np.isfinite(u).all():
+        if not kernels.all_finite(u):
             raise ValueError('input must be finite')
         self._u[:] = u
         y, _, stats = kernels.dopri5(self._kind, float(t), x, float(t) + float(dt), self.rtol,
                                      self.atol, np.inf, self._t_eval, self._data)
         self.nfev += int(stats[0])
-        if stats[3] != 0 or not np.isfinite(y).all():
+        if stats[3] != 0:
             raise Diverged(f'integration failed at t = {t:.6g} s (status {int(stats[3])}): '
                            'the state is no longer finite')
         self.check(y)
@@ -117,14 +117,15 @@ class Plant:
 
         Limits: CM speed ``max_speed`` [m/s], joint rates ``100 * max_speed`` [rad/s].
         """
-        if not np.isfinite(x).all():
-            raise Diverged('the state is no longer finite')
+        x = np.asarray(x, float)
         n = self.n_links
         if self.model == 'complex':
-            rates = x[n + 2:2 * n + 2]
-            rate = float(np.abs(rates[1:] - rates[:-1]).max())
-            speed = math.hypot(x[2 * n + 2], x[2 * n + 3])
+            finite, rate, speed = kernels.complex_speeds(x, n)
+            if not finite:
+                raise Diverged('the state is no longer finite')
         else:
+            if not kernels.all_finite(x):
+                raise Diverged('the state is no longer finite')
             v = sm.state_views(x, n)
             rate = float(np.abs(v.v_phi).max())
             speed = math.hypot(v.v_t, v.v_n)
