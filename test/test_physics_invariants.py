@@ -382,14 +382,14 @@ def test_dopri5_is_scipy_rk45(law, tol):
     """The compiled DOPRI5 is scipy's RK45: same nfev, same states (1e-10 abs).
 
     kernels.dopri5(KIND_FULL) and solve_ivp(method='RK45') on the held-torque model,
-    both on kernels.full_rhs, so that only the integrators differ (full_rhs against
-    complex_model.rhs is test_kernel_full_rhs_equals_numpy: the two solve M
-    thetaddot = ... by Cholesky and by LU, and at rtol 1e-3 the smooth Coulomb run
-    grows those last-bit differences to about 3e-10 over 2 s). The motion is kept tame (small torques, 2 s): with large torques the links spin
-    up, the motion becomes chaotic and 1-ulp differences of the two right-hand sides
-    legitimately flip an accept/reject decision. The smooth Coulomb case starts from
-    rest for the same reason (at rtol 1e-3 a random start puts an error norm within
-    rounding of 1).
+    both on kernels.full_rhs so that only the integrators differ (full_rhs against
+    complex_model.rhs is test_kernel_full_rhs_equals_numpy; their last-bit differences,
+    Cholesky against LU, grow to about 3e-10 over this smooth Coulomb run at rtol 1e-3).
+    The motion is kept tame (small torques, 2 s): with large torques the links spin
+    up, the motion becomes chaotic and 1-ulp differences of the two integrators'
+    arithmetic legitimately flip an accept/reject decision. The smooth Coulomb case
+    starts from rest for the same reason (at rtol 1e-3 a random start puts an error
+    norm within rounding of 1).
     """
     n = 5
     snake = _snake(n, law)

@@ -1070,7 +1070,7 @@ def linearizing_torques(x, ubar, data, out):
 
 @nb.njit(cache=True)
 def _linearizing_torques_lu(M, r, ubar, out):
-    """:func:`linearizing_torques` by LU for an ``M`` Cholesky could not factor; NaN if not finite."""
+    """Do :func:`linearizing_torques` by LU (``M`` not factored); NaN if not finite."""
     n = M.shape[0]
     nj = n - 1
     rhs = np.zeros((n, n))  # columns: D^T (N-1 of them), then r
