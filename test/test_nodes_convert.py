@@ -60,6 +60,83 @@ def test_link_poses_equal_the_generated_constructors():
     assert convert.planar_pose is convert._fast_planar_pose
 
 
+def test_constructor_free_messages_equal_the_generated_constructors():
+    """Each per-period message equals (value, field types and bytes) one built field by field."""
+    import array
+
+    from builtin_interfaces.msg import Time
+    from geometry_msgs.msg import PoseStamped, TwistStamped
+    from rclpy.serialization import serialize_message
+    from rosgraph_msgs.msg import Clock
+    from sensor_msgs.msg import JointState
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+    rng = np.random.default_rng(5)
+    ns = 2_750_000_123
+    stamp = Time(sec=2, nanosec=750_000_123)
+    x, u = rng.normal(size=24), rng.normal(size=9)
+    refs = tuple(rng.normal(size=9) for _ in range(3))
+    built = {}
+    ref = JointState(name=[f'theta_{i}' for i in range(1, 11)] + ['p_x', 'p_y'],
+                     position=x[:12].tolist(), velocity=x[12:].tolist())
+    ref.header.stamp, ref.header.frame_id = stamp, 'world'
+    built['model_state'] = (convert.model_state_msg(ns, x, 'complex', 10), ref)
+    ref = JointState(name=[f'joint_{i}' for i in range(1, 10)], effort=u.tolist())
+    ref.header.stamp = stamp
+    built['command'] = (convert.command_msg(ns, u), ref)
+    ref = JointState(name=[f'joint_{i}' for i in range(1, 10)], position=refs[0].tolist(),
+                     velocity=refs[1].tolist(), effort=u.tolist())
+    ref.header.stamp = stamp
+    built['joint_states'] = (convert.joint_state_msg(ns, refs[0], refs[1], u), ref)
+    ref = JointTrajectory(joint_names=[f'joint_{i}' for i in range(1, 10)], points=[
+        JointTrajectoryPoint(positions=refs[0].tolist(), velocities=refs[1].tolist(),
+                             accelerations=refs[2].tolist())])
+    ref.header.stamp = stamp
+    built['references'] = (convert.references_msg(ns, refs), ref)
+    ref = PoseStamped()
+    ref.header.stamp, ref.header.frame_id = stamp, 'odom'
+    ref.pose.position.x, ref.pose.position.y = 1.25, -0.5
+    ref.pose.orientation.z, ref.pose.orientation.w = math.sin(0.35), math.cos(0.35)
+    built['pose'] = (convert.pose_msg(ns, 'odom', 1.25, -0.5, 0.7), ref)
+    ref = TwistStamped()
+    ref.header.stamp, ref.header.frame_id = stamp, 'world'
+    ref.twist.linear.x, ref.twist.linear.y, ref.twist.angular.z = 0.5, -0.125, 2.0
+    built['twist'] = (convert.twist_msg(ns, 'world', 0.5, -0.125, 2.0), ref)
+    built['clock'] = (convert.clock_msg(ns), Clock(clock=stamp))
+    for name, (msg, want) in built.items():
+        assert msg == want, name
+        assert convert._same_build(msg, want), name
+        assert serialize_message(msg) == serialize_message(want), name
+    assert isinstance(built['model_state'][0].position, array.array)
+    assert not convert._same_build(JointState(position=[1.0]), JointState(position=[2.0]))
+    # on this install every fast builder passed its import-time check
+    for chosen, fast in ((convert.ns_to_stamp, convert._fast_stamp),
+                         (convert.clock_msg, convert._fast_clock),
+                         (convert._joint_state, convert._fast_joint_state),
+                         (convert._trajectory, convert._fast_trajectory),
+                         (convert._pose_stamped, convert._fast_pose_stamped),
+                         (convert._twist, convert._fast_twist)):
+        assert chosen is fast
+
+
+def test_choose_falls_back_when_the_fast_builder_differs():
+    """A fast builder that builds something else, or raises, is not used."""
+    from builtin_interfaces.msg import Time
+
+    def slow(ns):
+        return Time(sec=ns)
+
+    def wrong(ns):
+        return Time(sec=ns + 1)
+
+    def broken(ns):
+        raise AttributeError('no such slot')
+
+    assert convert._choose(wrong, slow, (Time,), [(1,)]) is slow
+    assert convert._choose(broken, slow, (Time,), [(1,)]) is slow
+    assert convert._choose(slow, slow, (Time,), [(1,)]) is slow
+
+
 def test_references_roundtrip():
     refs = (np.array([0.1, 0.2]), np.array([1.0, 2.0]), np.array([-1.0, -2.0]))
     ns, back = convert.references_from_msg(convert.references_msg(3, refs))

@@ -9,6 +9,8 @@ feedback linearisation; and the compiled kernels against the numpy reference
 scipy's RK45).
 """
 
+import math
+
 from hypothesis import given, settings
 from hypothesis import strategies as st
 import numpy as np
@@ -20,6 +22,7 @@ from snake_ros.core import kernels
 from snake_ros.core import simulate
 from snake_ros.core.gait import law12, references
 from snake_ros.core.params import ControllerGains, GaitParams, SnakeParams
+from snake_ros.core.plant import Plant
 
 LAWS = {
     'viscous': dict(friction='viscous'),
@@ -128,6 +131,55 @@ def test_friction_power_nonpositive(seed, n, law, spread):
     snake = _snake(n, law)
     x = _random_state(rng, n, spread)
     assert cm.friction_power(x, snake) <= 1e-15
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=states, n=links)
+def test_plant_measure_is_the_state_seen_by_sensors(seed, n):
+    """Plant.measure: phi = theta_{i+1} - theta_i, mean heading, links from the chain, 1e-12.
+
+    The compiled measurement against quantities written out here from the state.
+    """
+    rng = np.random.default_rng(seed)
+    snake = _snake(n)
+    x = _random_state(rng, n)
+    theta, p, thetadot, pdot = x[:n], x[n:n + 2], x[n + 2:2 * n + 2], x[2 * n + 2:]
+    m = Plant(snake).measure(x)
+    np.testing.assert_allclose(m['phi'], [theta[i + 1] - theta[i] for i in range(n - 1)],
+                               atol=1e-12, rtol=0)
+    np.testing.assert_allclose(m['phidot'],
+                               [thetadot[i + 1] - thetadot[i] for i in range(n - 1)],
+                               atol=1e-12, rtol=0)
+    np.testing.assert_array_equal(m['theta'], theta)
+    np.testing.assert_array_equal(m['cm'], p)
+    np.testing.assert_array_equal(m['cm_velocity'], pdot)
+    assert m['heading'] == pytest.approx(sum(theta) / n, abs=1e-12)
+    assert m['turn_rate'] == pytest.approx(sum(thetadot) / n, abs=1e-12)
+    np.testing.assert_allclose(m['link_positions'], _chain(theta, p, snake.half_length),
+                               atol=1e-12, rtol=0)
+    m['phi'][:] = 0.0  # each call returns its own arrays
+    assert Plant(snake).measure(x)['phi'].any()
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=states, n=links)
+def test_references_at_one_phase_equal_9_to_11(seed, n):
+    """references(psi) for one phase (compiled) is (9)-(11) written out, and the array path."""
+    rng = np.random.default_rng(seed)
+    gait = GaitParams(alpha=rng.uniform(0, 1), omega=rng.uniform(0, 10),
+                      delta=rng.uniform(-3, 3), phi0=rng.uniform(-0.5, 0.5))
+    psi = rng.uniform(-50, 50)
+    one = references(psi, n, gait)
+    many = references(np.array([psi, psi + 1.0]), n, gait)
+    a, w = gait.alpha, gait.omega
+    for i in range(n - 1):
+        arg = psi + i * gait.delta
+        assert one[0][i] == pytest.approx(a * math.sin(arg) + gait.phi0, abs=1e-12)
+        assert one[1][i] == pytest.approx(a * w * math.cos(arg), abs=1e-12)
+        assert one[2][i] == pytest.approx(-a * w * w * math.sin(arg), abs=1e-12)
+    for k in range(3):
+        assert one[k].shape == (n - 1,)
+        np.testing.assert_allclose(one[k], many[k][0], atol=1e-12, rtol=0)
 
 
 # --- the numpy reference vs the compiled kernels -----------------------------
@@ -465,3 +517,13 @@ def test_compiled_linearizing_law_equals_numpy(n, friction, eps):
         np.testing.assert_allclose(control.linearizing_torques(x, ubar, snake),
                                    cm.linearizing_torques(x, ubar, snake),
                                    rtol=1e-10, atol=1e-12)
+        # the node's path: (12) and the linearisation fused in one compiled call
+        refs = tuple(rng.normal(size=n - 1) for _ in range(3))
+        gains = ControllerGains(kp=rng.uniform(1, 30), kd=rng.uniform(0.5, 8))
+        phi, phid = np.diff(x[:n]), np.diff(x[n + 2:2 * n + 2])
+        np.testing.assert_allclose(
+            control.compute_input('linearizing', x, refs, snake, gains=gains),
+            cm.linearizing_torques(x, law12(phi, phid, refs, gains), snake),
+            rtol=1e-10, atol=1e-12)
+    with pytest.raises(ValueError):
+        control.compute_input('linearizing', np.zeros(2 * n + 3), refs, snake)

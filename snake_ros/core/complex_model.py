@@ -60,8 +60,8 @@ def joint_angles(theta):
 
 
 @lru_cache(maxsize=64)
-def _scaled_kt(n_links, half_length):
-    """-l K^T (read-only), computed once per robot: the simulator asks every period."""
+def scaled_kt(n_links, half_length):
+    """Return -l K^T (N, N), read-only, computed once per robot (the simulator needs it often)."""
     a = -half_length * matrices(n_links).K.T
     a.flags.writeable = False
     return a
@@ -69,7 +69,7 @@ def _scaled_kt(n_links, half_length):
 
 def link_positions(theta, p, params):
     """Link CM positions (X, Y), each shape (N,) [m]: X = -l K^T cos(theta) + e p_x."""
-    a = _scaled_kt(params.n_links, params.half_length)
+    a = scaled_kt(params.n_links, params.half_length)
     return a @ np.cos(theta) + p[0], a @ np.sin(theta) + p[1]
 
 

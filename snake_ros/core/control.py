@@ -107,8 +107,13 @@ def compute_input(law, x, refs, model_params, gains=None, pd_gains=None, coeffs=
     gains = gains or ControllerGains()
     x = np.asarray(x, float)
     if law == 'linearizing':
-        phi, phid = joint_state(x, 'complex', n)
-        u = linearizing_torques(x, law12(phi, phid, refs, gains), model_params)
+        # (12) and the linearisation in one compiled call (kernels.linearizing_law12)
+        if x.shape != (2 * n + 4,) or any(np.shape(r) != (n - 1,) for r in refs):
+            raise ValueError(f'linearizing law for N = {n}: state needs {2 * n + 4} entries '
+                             f'and each reference {n - 1}')
+        u = np.empty(n - 1)
+        kernels.linearizing_law12(x, *(np.asarray(r, float) for r in refs), float(gains.kp),
+                                  float(gains.kd), _law_data(model_params), u)
     elif law == 'simplified':
         phi, phid = joint_state(x, 'simplified', n)
         u = sm.linearizing_forces(x, law12(phi, phid, refs, gains), n, coeffs,

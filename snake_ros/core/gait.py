@@ -13,6 +13,7 @@ continuous when omega changes while running.
 
 import math
 
+import numba as nb
 import numpy as np
 
 
@@ -40,10 +41,27 @@ def references(psi, n_links, gait):
         [rad], [rad/s], [rad/s^2].
 
     """
+    if np.ndim(psi) == 0:  # one instant (the gait node, each period): compiled, 2 us
+        out = np.empty((3, n_links - 1))
+        _references_at(float(psi), float(gait.alpha), float(gait.omega), float(gait.delta),
+                       float(gait.phi0), out)
+        return out[0], out[1], out[2]
     arg = np.add.outer(np.asarray(psi, float), joint_offsets(n_links, gait.delta))
     s, c = np.sin(arg), np.cos(arg)
     a, w = gait.alpha, gait.omega
     return a * s + gait.phi0, a * w * c, -a * w * w * s
+
+
+@nb.njit(cache=True)
+def _references_at(psi, alpha, omega, delta, phi0, out):
+    """(9)-(11) at one phase ``psi`` into the rows of ``out`` (3, N - 1)."""
+    for i in range(out.shape[1]):
+        arg = psi + i * delta
+        s = math.sin(arg)
+        c = math.cos(arg)
+        out[0, i] = alpha * s + phi0
+        out[1, i] = alpha * omega * c
+        out[2, i] = -alpha * omega * omega * s
 
 
 def law12(phi, phidot, refs, gains):

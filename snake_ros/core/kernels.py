@@ -242,6 +242,45 @@ def complex_speeds(x, n):
 
 
 @nb.njit(cache=True)
+def measure_complex(x, n, scaled_kt, out):
+    """
+    Fill ``out`` (5N + 4) with what the sensors report for a complex-model state ``x``.
+
+    Layout: phi (N - 1) = theta_{i+1} - theta_i, phidot (N - 1), theta (N),
+    link CM x (N), link CM y (N) [m], heading = mean(theta) [rad], turn rate =
+    mean(thetadot) [rad/s], CM p (2) [m], CM velocity pdot (2) [m/s].
+    ``scaled_kt`` is -l K^T, so that X = -l K^T cos(theta) + p_x (as
+    :func:`complex_model.link_positions`).
+    """
+    nj = n - 1
+    td = n + 2
+    heading = 0.0
+    turn = 0.0
+    for i in range(n):
+        heading += x[i]
+        turn += x[td + i]
+        out[2 * nj + i] = x[i]
+    for i in range(nj):
+        out[i] = x[i + 1] - x[i]
+        out[nj + i] = x[td + i + 1] - x[td + i]
+    bx = 2 * nj + n
+    by = bx + n
+    for i in range(n):
+        ax = 0.0
+        ay = 0.0
+        for k in range(n):
+            ax += scaled_kt[i, k] * math.cos(x[k])
+            ay += scaled_kt[i, k] * math.sin(x[k])
+        out[bx + i] = ax + x[n]
+        out[by + i] = ay + x[n + 1]
+    out[by + n] = heading / n
+    out[by + n + 1] = turn / n
+    for i in range(2):
+        out[by + n + 2 + i] = x[n + i]
+        out[by + n + 4 + i] = x[2 * n + 2 + i]
+
+
+@nb.njit(cache=True)
 def _solve_or_nan(A, b):
     """np.linalg.solve(A, b), or NaN everywhere when ``A`` or ``b`` is not finite."""
     if all_finite(A) and all_finite(b):
@@ -1090,3 +1129,23 @@ def _linearizing_torques_lu(M, r, ubar, out):
     u = _solve_or_nan(A, b)
     for i in range(nj):
         out[i] = u[i]
+
+
+@nb.njit(cache=True)
+def linearizing_law12(x, phi_ref, phid_ref, phidd_ref, kp, kd, data, out):
+    """
+    Law (12) and the partial feedback linearisation in one call; torques [N m] into ``out``.
+
+    phi = -D theta and phidot = -D thetadot from the complex-model state ``x``,
+    ubar = phiddot_ref + kd (phidot_ref - phidot) + kp (phi_ref - phi), then
+    :func:`linearizing_torques` of ubar (``data`` as there).
+    """
+    n = data[1].shape[0]
+    nj = n - 1
+    td = n + 2
+    ubar = data[5][7, :nj]
+    for i in range(nj):
+        phi = x[i + 1] - x[i]
+        phid = x[td + i + 1] - x[td + i]
+        ubar[i] = phidd_ref[i] + kd * (phid_ref[i] - phid) + kp * (phi_ref[i] - phi)
+    linearizing_torques(x, ubar, data, out)

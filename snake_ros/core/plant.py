@@ -148,13 +148,18 @@ class Plant:
         """
         n = self.n_links
         if self.model == 'complex':
-            v = cm.state_views(np.asarray(x, float), n)
-            links = np.empty((n, 2))
-            links[:, 0], links[:, 1] = cm.link_positions(v.theta, v.p, self.snake)
-            return dict(phi=cm.joint_angles(v.theta), phidot=cm.joint_angles(v.thetadot),
-                        cm=v.p.copy(), heading=float(v.theta.sum()) / n,
-                        cm_velocity=v.pdot.copy(), turn_rate=float(v.thetadot.sum()) / n,
-                        theta=v.theta.copy(), link_positions=links)
+            x = np.asarray(x, float)
+            if x.shape != (self.state_size,):
+                raise ValueError(f'state must have shape ({self.state_size},), got {x.shape}')
+            nj = n - 1
+            # one compiled pass (kernels.measure_complex); the arrays are views of `out`
+            out = np.empty(5 * n + 4)
+            kernels.measure_complex(x, n, cm.scaled_kt(n, self.snake.half_length), out)
+            links = out[2 * nj + n:2 * nj + 3 * n]
+            return dict(phi=out[:nj], phidot=out[nj:2 * nj], cm=out[5 * n:5 * n + 2],
+                        heading=float(out[5 * n - 2]), cm_velocity=out[5 * n + 2:],
+                        turn_rate=float(out[5 * n - 1]), theta=out[2 * nj:2 * nj + n],
+                        link_positions=links.reshape(2, n).T)
         v = sm.state_views(x, n)
         c, s = np.cos(v.theta), np.sin(v.theta)
         vel = np.array([v.v_t * c - v.v_n * s, v.v_t * s + v.v_n * c])

@@ -5,18 +5,22 @@ Times on the wire are ``builtin_interfaces/Time``; internally they are integer
 nanoseconds (exact, hashable) so that stamps can be matched in lockstep.
 """
 
+import array
 import functools
 import json
 import math
 
-from builtin_interfaces.msg import Time
+from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
-from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, Quaternion, TwistStamped
+from geometry_msgs.msg import (Point, Pose, PoseArray, PoseStamped, Quaternion, Twist,
+                               TwistStamped, Vector3)
 import numpy as np
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray, String
+from std_msgs.msg import Float64MultiArray, Header, String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+from ..core.kernels import all_finite
 
 NS = 1_000_000_000
 
@@ -25,10 +29,88 @@ class ConversionError(ValueError):
     """A message that cannot be turned into a valid command, state or reference."""
 
 
-def ns_to_stamp(ns):
-    """Integer nanoseconds to ``builtin_interfaces/Time``."""
+# --- constructor-free messages --------------------------------------------------
+# The generated constructors cost 1-8 us a message (they build a default for every
+# field, even one that is given, and import their field types on each call); the
+# builders below fill the slots of object.__new__ instances instead. Each pair
+# (_fast_*, _slow_*) is compared at import by _choose: the fast one is used only if
+# every class has exactly the slots it fills and both give equal messages with the
+# same types in every field; otherwise the generated constructors are used.
+
+_new = object.__new__
+_CHECK = getattr(Time(), '_check_fields', None)  # what the constructors set, if the slot exists
+
+
+def _checked(*msgs):
+    if _CHECK is not None:
+        for m in msgs:
+            m._check_fields = _CHECK
+
+
+def _doubles(values):
+    """``array.array('d')`` of ``values`` (the type the generated setters store)."""
+    return array.array('d', np.asarray(values, float).tobytes())
+
+
+def _slots_are_fields(cls):
+    fields = {'_' + f for f in cls.get_fields_and_field_types()}
+    return set(cls.__slots__) - {'_check_fields'} == fields
+
+
+def _same_build(a, b):
+    """Equal values with the same type in every field, recursively."""
+    if type(a) is not type(b):
+        return False
+    if isinstance(a, list):
+        return len(a) == len(b) and all(map(_same_build, a, b))
+    if hasattr(type(a), 'get_fields_and_field_types'):
+        return (getattr(a, '_check_fields', None) == getattr(b, '_check_fields', None)
+                and all(_same_build(getattr(a, '_' + f), getattr(b, '_' + f))
+                        for f in type(a).get_fields_and_field_types()))
+    return a == b
+
+
+def _choose(fast, slow, classes, samples):
+    """Return ``fast`` if it builds what ``slow`` builds on ``samples``, else ``slow``."""
+    try:
+        if all(map(_slots_are_fields, classes)) and all(
+                fast(*args) == slow(*args) and _same_build(fast(*args), slow(*args))
+                for args in samples):
+            return fast
+    except Exception:  # noqa: B902 - any surprise in generated code: the plain path
+        pass
+    return slow
+
+
+def _slow_stamp(ns):
     ns = int(ns)
     return Time(sec=ns // NS, nanosec=ns % NS)
+
+
+def _fast_stamp(ns):
+    t = _new(Time)
+    t._sec, t._nanosec = divmod(int(ns), NS)
+    _checked(t)
+    return t
+
+
+def _slow_header(ns, frame_id):
+    return Header(stamp=_slow_stamp(ns), frame_id=frame_id)
+
+
+def _fast_header(ns, frame_id):
+    h = _new(Header)
+    h._stamp = _fast_stamp(ns)
+    h._frame_id = frame_id
+    _checked(h)
+    return h
+
+
+_STAMPS = [(0,), (1_500_000_001,), (12_345_678_901,)]
+ns_to_stamp = _choose(_fast_stamp, _slow_stamp, (Time,), _STAMPS)
+ns_to_stamp.__doc__ = """Integer nanoseconds to ``builtin_interfaces/Time``."""
+_header = _choose(_fast_header, _slow_header, (Header, Time),
+                  [(ns, f) for (ns,), f in zip(_STAMPS, ('', 'world', 'odom'))])
 
 
 def stamp_to_ns(stamp):
@@ -89,9 +171,46 @@ def _state_names(model, n_links):
     return tuple(f'phi_{i + 1}' for i in range(n_links - 1)) + ('theta', 'p_x', 'p_y')
 
 
-def clock_msg(ns):
-    """``rosgraph_msgs/Clock`` at ``ns``."""
-    return Clock(clock=ns_to_stamp(ns))
+def _slow_clock(ns):
+    return Clock(clock=_slow_stamp(ns))
+
+
+def _fast_clock(ns):
+    c = _new(Clock)
+    c._clock = ns_to_stamp(ns)
+    _checked(c)
+    return c
+
+
+clock_msg = _choose(_fast_clock, _slow_clock, (Clock, Time), _STAMPS)
+clock_msg.__doc__ = """``rosgraph_msgs/Clock`` at ``ns``."""
+
+
+def _slow_joint_state(ns, frame_id, names, position, velocity, effort):
+    msg = JointState()
+    msg.header.stamp = _slow_stamp(ns)
+    msg.header.frame_id = frame_id
+    msg.name = list(names)
+    msg.position = np.asarray(position, float).tolist()
+    msg.velocity = np.asarray(velocity, float).tolist()
+    msg.effort = np.asarray(effort, float).tolist()
+    return msg
+
+
+def _fast_joint_state(ns, frame_id, names, position, velocity, effort):
+    msg = _new(JointState)
+    msg._header = _header(ns, frame_id)
+    msg._name = list(names)
+    msg._position = _doubles(position)
+    msg._velocity = _doubles(velocity)
+    msg._effort = _doubles(effort)
+    _checked(msg)
+    return msg
+
+
+_joint_state = _choose(_fast_joint_state, _slow_joint_state, (JointState, Header, Time), [
+    (5, 'world', ('a', 'b'), [0.5, -1.0], np.array([2.0, 3.0]), ()),
+    (1_000_000_007, '', ('j',), (), (), np.array([-0.25]))])
 
 
 def model_state_msg(ns, x, model, n_links, frame_id='world'):
@@ -102,13 +221,7 @@ def model_state_msg(ns, x, model, n_links, frame_id='world'):
     """
     x = np.asarray(x, float)
     half = n_links + 2
-    msg = JointState()
-    msg.header.stamp = ns_to_stamp(ns)
-    msg.header.frame_id = frame_id
-    msg.name = state_names(model, n_links)
-    msg.position = x[:half].tolist()
-    msg.velocity = x[half:].tolist()
-    return msg
+    return _joint_state(ns, frame_id, _state_names(model, n_links), x[:half], x[half:], ())
 
 
 def model_state_from_msg(msg):
@@ -121,35 +234,28 @@ def model_state_from_msg(msg):
         If positions and velocities differ in length or are not finite.
 
     """
-    pos = np.asarray(msg.position, float)
-    vel = np.asarray(msg.velocity, float)
-    if pos.shape != vel.shape or pos.size < 3:
+    pos, vel = msg.position, msg.velocity
+    n = len(pos)
+    if len(vel) != n or n < 3:
         raise ConversionError(f'model_state needs equal position/velocity sizes >= 3, got '
-                              f'{pos.size} and {vel.size}')
-    x = np.concatenate([pos, vel])
-    if not np.isfinite(x).all():
+                              f'{n} and {len(vel)}')
+    x = np.empty(2 * n)
+    x[:n] = pos
+    x[n:] = vel
+    if not all_finite(x):
         raise ConversionError('model_state is not finite')
     return stamp_to_ns(msg.header.stamp), x
 
 
 def joint_state_msg(ns, phi, phidot, effort, n_joints=None):
     """``joint_states``: position phi [rad], velocity phidot [rad/s], effort u [N m]."""
-    msg = JointState()
-    msg.header.stamp = ns_to_stamp(ns)
-    msg.name = joint_names(len(phi) if n_joints is None else n_joints)
-    msg.position = np.asarray(phi, float).tolist()
-    msg.velocity = np.asarray(phidot, float).tolist()
-    msg.effort = np.asarray(effort, float).tolist()
-    return msg
+    return _joint_state(ns, '', _joint_names(len(phi) if n_joints is None else n_joints),
+                        phi, phidot, effort)
 
 
 def command_msg(ns, u):
     """``joint_commands``: JointState with effort = u [N m] (or [N]), stamp = answered state."""
-    msg = JointState()
-    msg.header.stamp = ns_to_stamp(ns)
-    msg.name = joint_names(len(u))
-    msg.effort = np.asarray(u, float).tolist()
-    return msg
+    return _joint_state(ns, '', _joint_names(len(u)), (), (), u)
 
 
 def command_from_msg(msg, n_joints):
@@ -165,7 +271,7 @@ def command_from_msg(msg, n_joints):
     u = np.asarray(msg.effort, float)
     if u.shape != (n_joints,):
         raise ConversionError(f'command has {u.size} efforts, expected {n_joints}')
-    if not np.isfinite(u).all():
+    if not all_finite(u):
         raise ConversionError('command is not finite (NaN or inf)')
     return stamp_to_ns(msg.header.stamp), u
 
@@ -177,16 +283,42 @@ def references_msg(ns, refs):
     positions phi_ref [rad], velocities [rad/s], accelerations [rad/s^2];
     header.stamp = the sim time the references are for; time_from_start = 0.
     """
-    phi, phid, phidd = (np.asarray(r, float) for r in refs)
+    phi, phid, phidd = refs
+    return _trajectory(ns, _joint_names(len(phi)), phi, phid, phidd)
+
+
+def _slow_trajectory(ns, names, phi, phid, phidd):
     msg = JointTrajectory()
-    msg.header.stamp = ns_to_stamp(ns)
-    msg.joint_names = joint_names(phi.size)
+    msg.header.stamp = _slow_stamp(ns)
+    msg.joint_names = list(names)
     pt = JointTrajectoryPoint()
-    pt.positions = phi.tolist()
-    pt.velocities = phid.tolist()
-    pt.accelerations = phidd.tolist()
+    pt.positions = np.asarray(phi, float).tolist()
+    pt.velocities = np.asarray(phid, float).tolist()
+    pt.accelerations = np.asarray(phidd, float).tolist()
     msg.points = [pt]
     return msg
+
+
+def _fast_trajectory(ns, names, phi, phid, phidd):
+    d = _new(Duration)
+    d._sec = d._nanosec = 0
+    pt = _new(JointTrajectoryPoint)
+    pt._positions = _doubles(phi)
+    pt._velocities = _doubles(phid)
+    pt._accelerations = _doubles(phidd)
+    pt._effort = array.array('d')
+    pt._time_from_start = d
+    msg = _new(JointTrajectory)
+    msg._header = _header(ns, '')
+    msg._joint_names = list(names)
+    msg._points = [pt]
+    _checked(d, pt, msg)
+    return msg
+
+
+_trajectory = _choose(_fast_trajectory, _slow_trajectory,
+                      (JointTrajectory, JointTrajectoryPoint, Duration, Header, Time), [
+                          (3, ('j1', 'j2'), [0.1, 0.2], np.array([1.0, 2.0]), (-1.0, -2.0))])
 
 
 def references_from_msg(msg):
@@ -202,37 +334,16 @@ def references_from_msg(msg):
     if len(msg.points) != 1:
         raise ConversionError(f'references need one point, got {len(msg.points)}')
     pt = msg.points[0]
-    refs = tuple(np.asarray(v, float) for v in (pt.positions, pt.velocities, pt.accelerations))
-    if not (refs[0].shape == refs[1].shape == refs[2].shape) or refs[0].size == 0:
+    fields = (pt.positions, pt.velocities, pt.accelerations)
+    n = len(fields[0])
+    if not (n == len(fields[1]) == len(fields[2])) or n == 0:
         raise ConversionError('references need equal, non-empty positions, velocities and '
                               'accelerations')
-    if not all(np.isfinite(r).all() for r in refs):
+    refs = np.empty((3, n))
+    refs[0], refs[1], refs[2] = fields
+    if not all_finite(refs):
         raise ConversionError('references are not finite')
-    return stamp_to_ns(msg.header.stamp), refs
-
-
-def pose_msg(ns, frame_id, x, y, yaw):
-    """``geometry_msgs/PoseStamped`` at (x, y) [m] with yaw [rad]."""
-    msg = PoseStamped()
-    msg.header.stamp = ns_to_stamp(ns)
-    msg.header.frame_id = frame_id
-    msg.pose.position.x = float(x)
-    msg.pose.position.y = float(y)
-    q = yaw_to_quaternion(float(yaw))
-    (msg.pose.orientation.x, msg.pose.orientation.y, msg.pose.orientation.z,
-     msg.pose.orientation.w) = q
-    return msg
-
-
-def twist_msg(ns, frame_id, vx, vy, wz):
-    """``geometry_msgs/TwistStamped``: linear (vx, vy) [m/s] in ``frame_id``, angular z [rad/s]."""
-    msg = TwistStamped()
-    msg.header.stamp = ns_to_stamp(ns)
-    msg.header.frame_id = frame_id
-    msg.twist.linear.x = float(vx)
-    msg.twist.linear.y = float(vy)
-    msg.twist.angular.z = float(wz)
-    return msg
+    return stamp_to_ns(msg.header.stamp), (refs[0], refs[1], refs[2])
 
 
 def _slow_planar_pose(x, y, qz, qw):
@@ -242,42 +353,19 @@ def _slow_planar_pose(x, y, qz, qw):
     return p
 
 
-_new = object.__new__
-
-
 def _fast_planar_pose(x, y, qz, qw):
-    # the generated __init__ builds a default Point and Quaternion for every field, even
-    # when given one, and imports them on each call: 6 us a pose, against 1 us here
     pt = _new(Point)
     pt._x, pt._y, pt._z = x, y, 0.0
     q = _new(Quaternion)
     q._x, q._y, q._z, q._w = 0.0, 0.0, qz, qw
     p = _new(Pose)
     p._position, p._orientation = pt, q
-    if _CHECK_SLOT:
-        pt._check_fields = q._check_fields = p._check_fields = False
+    _checked(pt, q, p)
     return p
 
 
-def _choose_planar_pose():
-    """Return the fast constructor if the message classes have the slots it fills and agree."""
-    expected = {Point: {'_x', '_y', '_z'}, Quaternion: {'_x', '_y', '_z', '_w'},
-                Pose: {'_position', '_orientation'}}
-    try:
-        if not all(set(cls.__slots__) - {'_check_fields'} == slots
-                   for cls, slots in expected.items()):
-            return _slow_planar_pose
-        sample = (0.25, -1.5, math.sin(0.3), math.cos(0.3))
-        fast = _fast_planar_pose(*sample)
-        if fast == _slow_planar_pose(*sample) and repr(fast) == repr(_slow_planar_pose(*sample)):
-            return _fast_planar_pose
-    except Exception:  # noqa: B902 - any surprise in generated code: the plain path
-        pass
-    return _slow_planar_pose
-
-
-_CHECK_SLOT = '_check_fields' in Pose.__slots__
-planar_pose = _choose_planar_pose()
+planar_pose = _choose(_fast_planar_pose, _slow_planar_pose, (Point, Quaternion, Pose),
+                      [(0.25, -1.5, math.sin(0.3), math.cos(0.3))])
 planar_pose.__doc__ = """
 ``geometry_msgs/Pose`` at (x, y, 0) [m] rotated about z by quaternion (0, 0, qz, qw).
 
@@ -286,11 +374,64 @@ slots it fills and the result equals the constructor's (checked at import).
 """
 
 
+def _slow_pose_stamped(ns, frame_id, pose):
+    return PoseStamped(header=_slow_header(ns, frame_id), pose=pose)
+
+
+def _fast_pose_stamped(ns, frame_id, pose):
+    msg = _new(PoseStamped)
+    msg._header = _header(ns, frame_id)
+    msg._pose = pose
+    _checked(msg)
+    return msg
+
+
+_pose_stamped = _choose(_fast_pose_stamped, _slow_pose_stamped, (PoseStamped, Header, Time),
+                        [(7, 'world', _slow_planar_pose(1.0, 2.0, 0.0, 1.0))])
+
+
+def pose_msg(ns, frame_id, x, y, yaw):
+    """``geometry_msgs/PoseStamped`` at (x, y) [m] with yaw [rad]."""
+    _, _, qz, qw = yaw_to_quaternion(float(yaw))
+    return _pose_stamped(ns, frame_id, planar_pose(float(x), float(y), qz, qw))
+
+
+def _slow_twist(ns, frame_id, vx, vy, wz):
+    msg = TwistStamped()
+    msg.header = _slow_header(ns, frame_id)
+    msg.twist.linear.x = vx
+    msg.twist.linear.y = vy
+    msg.twist.angular.z = wz
+    return msg
+
+
+def _fast_twist(ns, frame_id, vx, vy, wz):
+    lin = _new(Vector3)
+    lin._x, lin._y, lin._z = vx, vy, 0.0
+    ang = _new(Vector3)
+    ang._x, ang._y, ang._z = 0.0, 0.0, wz
+    tw = _new(Twist)
+    tw._linear, tw._angular = lin, ang
+    msg = _new(TwistStamped)
+    msg._header = _header(ns, frame_id)
+    msg._twist = tw
+    _checked(lin, ang, tw, msg)
+    return msg
+
+
+_twist = _choose(_fast_twist, _slow_twist, (TwistStamped, Twist, Vector3, Header, Time),
+                 [(9, 'world', 0.5, -0.25, 1.5)])
+
+
+def twist_msg(ns, frame_id, vx, vy, wz):
+    """``geometry_msgs/TwistStamped``: linear (vx, vy) [m/s] in ``frame_id``, angular z [rad/s]."""
+    return _twist(ns, frame_id, float(vx), float(vy), float(wz))
+
+
 def pose_array_msg(ns, frame_id, positions, yaws):
     """``geometry_msgs/PoseArray`` of the link CMs, shape (N, 2) [m], and link angles [rad]."""
     msg = PoseArray()
-    msg.header.stamp = ns_to_stamp(ns)
-    msg.header.frame_id = frame_id
+    msg.header = _header(ns, frame_id)
     msg.poses = [planar_pose(px, py, *yaw_to_quaternion(yaw)[2:]) for (px, py), yaw in zip(
         np.asarray(positions, float).tolist(), np.asarray(yaws, float).tolist())]
     return msg

@@ -33,7 +33,6 @@ import math
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from geometry_msgs.msg import PoseStamped
-import numpy as np
 from rclpy.node import Node
 from std_msgs.msg import Float64, Float64MultiArray, String
 
@@ -225,9 +224,11 @@ class MonitorNode(IntraProcessMixin, Node):
 
     def _on_pose(self, msg):
         t = convert.ns_to_sec(convert.stamp_to_ns(msg.header.stamp))
-        p = np.array([msg.pose.position.x, msg.pose.position.y])
+        pos = msg.pose.position
+        p = (pos.x, pos.y)  # floats: numpy on two numbers costs more than the arithmetic
         yaw = convert.quaternion_to_yaw(msg.pose.orientation)
-        if not (math.isfinite(t) and np.isfinite(p).all() and math.isfinite(yaw)):
+        if not (math.isfinite(t) and math.isfinite(p[0]) and math.isfinite(p[1])
+                and math.isfinite(yaw)):
             self.rejected_poses += 1
             self.get_logger().warning(f'rejected a non-finite cm_pose ({self.rejected_poses} so '
                                       'far)', throttle_duration_sec=5.0)
@@ -247,7 +248,7 @@ class MonitorNode(IntraProcessMixin, Node):
             self._t0, self._p0 = t, p
             self._window = (t, p, self._yaw_u, self._yaw_u, 1)
             return
-        self.average_velocity = float(np.linalg.norm(p - self._p0) / (t - self._t0))
+        self.average_velocity = math.hypot(p[0] - self._p0[0], p[1] - self._p0[1]) / (t - self._t0)
         if t - self._last_avg_pub >= self._values['publish_period']:
             self._last_avg_pub = t
             self._pub_avg.publish(Float64(data=self.average_velocity))
@@ -262,7 +263,7 @@ class MonitorNode(IntraProcessMixin, Node):
 
     def _close_period(self, t, p, ts, ps, ys, mean_heading):
         dt = t - ts
-        d = (p - ps) / dt
+        d = ((p[0] - ps[0]) / dt, (p[1] - ps[1]) / dt)
         c, s = math.cos(mean_heading), math.sin(mean_heading)
         v_t, v_n = c * d[0] + s * d[1], -s * d[0] + c * d[1]
         turn = (self._yaw_u - ys) / dt
