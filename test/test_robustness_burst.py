@@ -56,7 +56,9 @@ def test_burst_of_bad_gait_inputs(ros_context, ros_env):
                 sent += 1
             k += 1
             clock.publish(convert.clock_msg(convert.sec_to_ns(0.01 * k)))
-            ex.spin_once(timeout_sec=0.0)
+            # paced to about a second: unpaced, the 5000 went out in 0.1 s here and the
+            # keep-last-10 queues let through 11 of them
+            ex.spin_once(timeout_sec=max(0.0, t0 + 0.01 * k - time.monotonic()))
         burst = time.monotonic() - t0
         # most of the burst is dropped by the keep-last-10 command QoS before the node
         assert spin_until(ex, lambda: params and json.loads(params[-1].data)['rejected'] >= 20,

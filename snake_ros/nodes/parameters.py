@@ -96,6 +96,7 @@ SPECS = {
     'rtol': Spec(1e-8, 'integrator relative tolerance [-]', 1e-14, 1.0),
     'atol': Spec(1e-10, 'integrator absolute tolerance [-]', 1e-16, 1.0),
     'start_subscribers': Spec(0, 'lockstep: wait until cm_pose has this many subscribers '
+                              '(then 0.2 s more, for their other subscriptions to match) '
                               'before the first step [-]', 0, 100),
     'resend_period': Spec(0.25, 'lockstep: resend the waiting state after this wall time [s]',
                           0.01, 60.0),

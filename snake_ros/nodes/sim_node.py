@@ -42,6 +42,10 @@ from ..core.plant import Diverged, Plant
 
 EXIT_DIVERGED = 2
 OUTPUT_RECHECK = 0.2  # wall time [s] between two reads of the outputs' subscriber counts
+# wall time [s] from cm_pose reaching start_subscribers to the first step: the other
+# subscriptions a node made with its cm_pose one (a recorder's, to every topic) are matched
+# asynchronously, and a volatile reader matched late misses t = 0
+START_SETTLE = 0.2
 
 
 class SimNode(IntraProcessMixin, Node):
@@ -94,6 +98,7 @@ class SimNode(IntraProcessMixin, Node):
 
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._started = False
+        self._gate_since = None  # when cm_pose first had start_subscribers (monotonic)
         self._waiting = False
         self._wait_since = 0.0
         self._last_send = 0.0
@@ -328,8 +333,13 @@ class SimNode(IntraProcessMixin, Node):
     def _on_watchdog(self):
         now = time.monotonic()
         if not self._started:
-            if self._mode == 'realtime' or \
-                    self._pub_pose.get_subscription_count() >= self._start_subs:
+            if self._mode == 'realtime' or self._start_subs == 0:
+                self._start()
+            elif self._pub_pose.get_subscription_count() < self._start_subs:
+                self._gate_since = None
+            elif self._gate_since is None:
+                self._gate_since = now
+            elif now - self._gate_since >= START_SETTLE:
                 self._start()
             return
         if self._waiting and not self.finished and now - self._last_send >= self._resend:
