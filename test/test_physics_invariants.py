@@ -504,6 +504,27 @@ def test_plain_closed_loop_rhs_tracks_law12():
                                    atol=1e-9 * np.abs(ubar).max())
 
 
+def test_pd_law_and_saturation_written_out():
+    """Law('pd'): u = kp (phi_ref - phi) + kd (phidot_ref - phidot) + kff phiddot_ref, clipped."""
+    from snake_ros.core import control
+    n = 6
+    snake = SnakeParams(n_links=n)
+    rng = np.random.default_rng(11)
+    x = rng.normal(size=2 * n + 4)
+    refs = tuple(rng.normal(size=n - 1) for _ in range(3))
+    pd = control.PDGains(kp=3.0, kd=0.7, kff=0.1)
+    theta, thetadot = x[:n], x[n + 2:2 * n + 2]
+    want = [3.0 * (refs[0][i] - (theta[i + 1] - theta[i]))
+            + 0.7 * (refs[1][i] - (thetadot[i + 1] - thetadot[i])) + 0.1 * refs[2][i]
+            for i in range(n - 1)]
+    law = control.Law('pd', snake, pd_gains=pd)
+    np.testing.assert_allclose(law(x, refs), want, atol=1e-12, rtol=0)
+    clipped = control.Law('pd', snake, pd_gains=pd, limit=0.5)(x, refs)
+    np.testing.assert_allclose(clipped, np.clip(want, -0.5, 0.5), atol=1e-12, rtol=0)
+    with pytest.raises(ValueError):
+        control.Law('fuzzy', snake)
+
+
 @pytest.mark.parametrize('friction, eps', [('viscous', 0.0), ('coulomb', 0.0), ('coulomb', 0.05)])
 @pytest.mark.parametrize('n', [2, 3, 7, 12])
 def test_compiled_linearizing_law_equals_numpy(n, friction, eps):

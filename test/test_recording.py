@@ -291,6 +291,58 @@ def test_time_based_flush_makes_chunks_readable_without_summary(tmp_path):
         assert not reader.recovered and reader.message_count == 5
 
 
+@pytest.mark.parametrize('compression', ['zstd', 'lz4', 'none'])
+def test_lean_message_path_writes_the_bytes_of_mcap_add_message(
+        tmp_path, monkeypatch, compression):
+    """McapBagWriter's lean message path and mcap's add_message give byte-identical files.
+
+    Three topics, out-of-order receive times, several chunks and a flush in the middle;
+    the metadata records hold no time stamp (and the file name is the same), so the two
+    files can be compared whole.
+    """
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+
+    from snake_ros.recording import writer as writer_module
+    assert writer_module.LEAN_WRITER  # the import-time check passed on this install
+
+    # serialised once: Fast CDR leaves padding bytes uninitialised (see recording.cdr)
+    messages = []
+    for k in range(300):
+        t = 1_000_000_000 + 10_000 * k + (5_000 if k % 7 == 3 else 0)
+        if k % 3 == 1:
+            data = serialize_message(JointState(name=['j'] * (k % 5),
+                                                position=[0.5 * k] * (k % 5)))
+            messages.append(('/b', data, t, t - 17))
+        else:
+            messages.append(('/a' if k % 3 else '/c', serialize_message(String(data='x' * k)),
+                             t, t))
+
+    def record(lean):
+        monkeypatch.setattr(writer_module, 'LEAN_WRITER', lean)
+        # the same file name: the rosbag2 metadata record holds it
+        os.makedirs(tmp_path / str(lean))
+        path = str(tmp_path / str(lean) / 'run.mcap')
+        # no time-based flush: chunk boundaries from chunk_size and the one flush() only
+        with McapBagWriter(path, compression=compression, chunk_size=2000,
+                           flush_period=3600.0) as w:
+            w.add_topic('/a', 'std_msgs/msg/String')
+            w.add_topic('/b', 'sensor_msgs/msg/JointState')
+            w.add_topic('/c', 'std_msgs/msg/String')
+            for k, message in enumerate(messages):
+                w.write(*message)
+                if k == 150:
+                    w.flush()
+        with open(path, 'rb') as fh:
+            return fh.read()
+
+    lean, plain = record(True), record(False)
+    assert lean == plain
+    with BagReader(str(tmp_path / 'True' / 'run.mcap')) as reader:
+        assert reader.counts() == {'/a': 100, '/b': 100, '/c': 100}
+
+
 def _spin_until(executor, cond, timeout):
     end = time.monotonic() + timeout
     while time.monotonic() < end:

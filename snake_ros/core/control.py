@@ -103,26 +103,74 @@ def compute_input(law, x, refs, model_params, gains=None, pd_gains=None, coeffs=
     ndarray, shape (N - 1,)
 
     """
-    n = model_params.n_links
-    gains = gains or ControllerGains()
-    x = np.asarray(x, float)
-    if law == 'linearizing':
-        # (12) and the linearisation in one compiled call (kernels.linearizing_law12)
-        if x.shape != (2 * n + 4,) or any(np.shape(r) != (n - 1,) for r in refs):
-            raise ValueError(f'linearizing law for N = {n}: state needs {2 * n + 4} entries '
-                             f'and each reference {n - 1}')
-        u = np.empty(n - 1)
-        kernels.linearizing_law12(x, *(np.asarray(r, float) for r in refs), float(gains.kp),
-                                  float(gains.kd), _law_data(model_params), u)
-    elif law == 'simplified':
-        phi, phid = joint_state(x, 'simplified', n)
-        u = sm.linearizing_forces(x, law12(phi, phid, refs, gains), n, coeffs,
-                                  model_params.mass)
-    elif law == 'pd':
-        pd_gains = pd_gains or PDGains()
-        phi, phid = joint_state(x, model, n)
-        u = (pd_gains.kp * (refs[0] - phi) + pd_gains.kd * (refs[1] - phid)
-             + pd_gains.kff * refs[2])
-    else:
-        raise ValueError(f'law must be one of {LAWS}, got {law!r}')
-    return saturate(u, limit)
+    return Law(law, model_params, gains=gains, pd_gains=pd_gains, coeffs=coeffs, limit=limit,
+               model=model)(x, refs)
+
+
+class Law:
+    """
+    A control law with its model and gains fixed: ``Law(...)(x, refs)`` is the plant input.
+
+    The arguments are those of :func:`compute_input`; everything that does not change
+    from one state to the next (the compiled law's data, gains as floats, sizes) is
+    prepared once, for a controller that evaluates the law every control period.
+    Calling it is :func:`compute_input` (which builds one for each call).
+
+    Raises
+    ------
+    ValueError
+        At construction for an unknown ``law``; at a call for a state or
+        references of the wrong size.
+
+    """
+
+    def __init__(self, law, model_params, gains=None, pd_gains=None, coeffs=None,
+                 limit=math.inf, model='complex'):
+        if law not in LAWS:
+            raise ValueError(f'law must be one of {LAWS}, got {law!r}')
+        self.law = law
+        self.model_params = model_params
+        self.gains = gains or ControllerGains()
+        self.pd_gains = pd_gains or PDGains()
+        self.coeffs = coeffs
+        self.limit = float(limit)
+        self.model = model
+        n = model_params.n_links
+        self._n = n
+        self._shapes = ((2 * n + 4,), (n - 1,))
+        self._kp, self._kd = float(self.gains.kp), float(self.gains.kd)
+        self._data = _law_data(model_params) if law == 'linearizing' else None
+
+    def __call__(self, x, refs):
+        """
+        Return the input (N - 1) for state ``x`` and references ``refs``.
+
+        Parameters
+        ----------
+        x : ndarray, shape (2N + 4,)
+            Plant state (complex model for 'linearizing'; ``model``'s for 'pd').
+        refs : tuple of ndarray, each shape (N - 1,)
+            (phi_ref, phidot_ref, phiddot_ref) [rad], [rad/s], [rad/s^2].
+
+        """
+        x = np.asarray(x, float)
+        n = self._n
+        if self.law == 'linearizing':
+            # (12) and the linearisation in one compiled call (kernels.linearizing_law12)
+            refs = [np.asarray(r, float) for r in refs]
+            xs, rs = self._shapes
+            if x.shape != xs or len(refs) != 3 or any(r.shape != rs for r in refs):
+                raise ValueError(f'linearizing law for N = {n}: state needs {xs[0]} entries '
+                                 f'and each of 3 references {rs[0]}')
+            u = np.empty(n - 1)
+            kernels.linearizing_law12(x, refs[0], refs[1], refs[2], self._kp, self._kd,
+                                      self._data, u)
+        elif self.law == 'simplified':
+            phi, phid = joint_state(x, 'simplified', n)
+            u = sm.linearizing_forces(x, law12(phi, phid, refs, self.gains), n, self.coeffs,
+                                      self.model_params.mass)
+        else:
+            pd = self.pd_gains
+            phi, phid = joint_state(x, self.model, n)
+            u = pd.kp * (refs[0] - phi) + pd.kd * (refs[1] - phid) + pd.kff * refs[2]
+        return saturate(u, self.limit)

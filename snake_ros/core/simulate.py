@@ -24,7 +24,7 @@ from scipy.integrate import solve_ivp
 
 from . import complex_model as cm
 from . import kernels
-from .control import compute_input
+from .control import Law
 from .gait import closed_loop_joints, law12, references
 from .matrices import matrices
 from .params import ControllerGains, GaitParams, SimplifiedCoeffs, SnakeParams
@@ -347,7 +347,7 @@ def run_held(snake=None, gait=None, gains=None, duration=2.0, dt=0.01, law='line
     Run the sampled closed loop with a zero-order hold, as the ROS node set runs it.
 
     At t_k = k dt the references (9)-(11) at phase omega t_k and the state
-    x(t_k) give the input by ``law`` (see :func:`snake_ros.core.control.compute_input`),
+    x(t_k) give the input by ``law`` (see :class:`snake_ros.core.control.Law`),
     held over [t_k, t_k+1) while the plant is integrated accurately.
 
     Parameters
@@ -398,11 +398,11 @@ def run_held(snake=None, gait=None, gains=None, duration=2.0, dt=0.01, law='line
     us = np.empty((steps, n - 1))
     ts = np.arange(steps + 1) * float(dt)
     xs[0] = x
+    evaluate = Law(law, ctrl, gains=gains, pd_gains=pd_gains, coeffs=coeffs, limit=limit,
+                   model=model)
     t0 = time.perf_counter()
     for k in range(steps):
-        refs = references(gait.omega * ts[k], n, gait)
-        u = compute_input(law, x, refs, ctrl, gains=gains, pd_gains=pd_gains, coeffs=coeffs,
-                          limit=limit, model=model)
+        u = evaluate(x, references(gait.omega * ts[k], n, gait))
         x = plant.step(x, u, dt, t=ts[k])
         xs[k + 1] = x
         us[k] = u

@@ -2,7 +2,7 @@
 controller_node: joint control law from ``model_state`` and ``joint_references``.
 
 For each state stamped t it waits (with ``match_stamps``) for the references
-stamped t, computes the input with :func:`snake_ros.core.control.compute_input`
+stamped t, computes the input with :class:`snake_ros.core.control.Law`
 (law ``linearizing`` (12) + partial feedback linearisation, ``simplified``
 (12) + (8), or model-free ``pd``) using its OWN model parameters (the same YAML
 keys as the simulator's; a separate node section may change them), and
@@ -31,7 +31,8 @@ from . import parameters as P
 from .intra_process import IntraProcessMixin
 from .runner import run
 from .. import qos
-from ..core.control import compute_input
+from ..core.control import Law
+from ..core.kernels import all_finite
 
 LAW_MODELS = {'linearizing': ('complex',), 'simplified': ('simplified',),
               'pd': ('complex', 'simplified')}
@@ -90,6 +91,8 @@ class ControllerNode(IntraProcessMixin, Node):
         self._law = values['law']
         self._model = values['model']
         self._limit = values['torque_limit'] if values['torque_limit'] > 0 else math.inf
+        self._evaluate = Law(self._law, self._snake, gains=self._gains, pd_gains=self._pd,
+                             coeffs=self._coeffs, limit=self._limit, model=self._model)
         self._match = values['match_stamps']
         self._size = 2 * self._snake.n_links + 4
 
@@ -118,9 +121,7 @@ class ControllerNode(IntraProcessMixin, Node):
 
     def input_for(self, x, refs):
         """Return the input of the configured law for state ``x`` and references ``refs``."""
-        return compute_input(self._law, x, refs, self._snake, gains=self._gains,
-                             pd_gains=self._pd, coeffs=self._coeffs, limit=self._limit,
-                             model=self._model)
+        return self._evaluate(x, refs)
 
     def _on_state(self, msg):
         try:
@@ -163,7 +164,7 @@ class ControllerNode(IntraProcessMixin, Node):
         self._pending = None
         try:
             u = self.input_for(x, refs)
-            if not np.isfinite(u).all():
+            if not all_finite(u):
                 raise FloatingPointError('input not finite')
         except (ValueError, FloatingPointError, np.linalg.LinAlgError) as exc:
             self.counters['failed'] += 1

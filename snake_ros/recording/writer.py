@@ -21,11 +21,15 @@ Examples
 """
 
 import datetime
+import io
 import os
+import struct
 import subprocess
 import threading
 import time
 
+from mcap.opcode import Opcode
+from mcap.records import MessageIndex
 from mcap.writer import CompressionType, Writer
 
 from .errors import BagError, BagExistsError
@@ -36,6 +40,72 @@ MAX_TIME = 0x7FFFFFFFFFFFFFFF
 COMPRESSION = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
                'none': CompressionType.NONE, '': CompressionType.NONE,
                None: CompressionType.NONE}
+
+
+_MESSAGE_HEAD = struct.Struct('<BQHIQQ')  # opcode, record length, channel, sequence, 2 times
+
+
+class _LeanWriter(Writer):
+    """
+    mcap's Writer with a leaner path for messages: :meth:`add_serialized`.
+
+    ``Writer.add_message`` builds a ``Message`` record object and writes it field
+    by field (nine buffer writes and two seeks, about 15 us a message here);
+    :meth:`add_serialized` does the same bookkeeping (statistics, the chunk's time
+    range and message index) and writes the record with one packed header, about 3
+    us. It reaches into the Writer's private state, so it is used only when
+    :func:`_lean_writer_agrees` finds that both paths write the same bytes.
+    """
+
+    def add_serialized(self, channel_id, log_time, data, publish_time):
+        """Add one message to the open chunk; same bytes as ``add_message`` (sequence 0)."""
+        stats = self._Writer__statistics
+        if stats.message_count == 0 or log_time < stats.message_start_time:
+            stats.message_start_time = log_time
+        if log_time > stats.message_end_time:
+            stats.message_end_time = log_time
+        stats.channel_message_counts[channel_id] += 1
+        stats.message_count += 1
+        chunk = self._Writer__chunk_builder
+        if chunk.num_messages == 0 or log_time < chunk.message_start_time:
+            chunk.message_start_time = log_time
+        if log_time > chunk.message_end_time:
+            chunk.message_end_time = log_time
+        index = chunk.message_indices.get(channel_id)
+        if not index:
+            index = chunk.message_indices[channel_id] = MessageIndex(channel_id=channel_id,
+                                                                     records=[])
+        buf = chunk.record_writer._buffer
+        index.records.append((log_time, buf.tell()))
+        chunk.num_messages += 1
+        buf.write(_MESSAGE_HEAD.pack(Opcode.MESSAGE, 22 + len(data), channel_id, 0, log_time,
+                                     publish_time))
+        buf.write(data)
+        if buf.tell() > self._Writer__chunk_size:
+            self._Writer__finalize_chunk()
+
+
+def _lean_writer_agrees():
+    """Whether :meth:`_LeanWriter.add_serialized` and ``add_message`` write equal files."""
+    def write(lean):
+        out = io.BytesIO()
+        w = _LeanWriter(out, chunk_size=300, compression=CompressionType.NONE)
+        w.start(profile='ros2', library='check')
+        sid = w.register_schema('a/msg/B', 'ros2msg', b'float64 x')
+        ids = [w.register_channel(f'/t{k}', 'cdr', sid, {'k': str(k)}) for k in range(3)]
+        add = w.add_serialized if lean else w.add_message
+        for k, t in enumerate((50, 20, 70, 70, 10, 90, 30, 60, 40, 80) * 3):
+            add(ids[k % 3], t + k, b'\x00\x01\x00\x00' + bytes(range(k % 17)), 7 * k)
+        w.finish()
+        return out.getvalue()
+
+    try:
+        return write(True) == write(False)
+    except Exception:  # noqa: B902 - any difference in mcap's internals: the public path
+        return False
+
+
+LEAN_WRITER = _lean_writer_agrees()
 
 
 def package_version():
@@ -161,8 +231,9 @@ class McapBagWriter:
         self._end = None
         self._count = 0
         self._last_flush = time.monotonic()
-        self._writer = Writer(self._fh, chunk_size=int(chunk_size),
-                              compression=COMPRESSION[compression])
+        self._writer = _LeanWriter(self._fh, chunk_size=int(chunk_size),
+                                   compression=COMPRESSION[compression])
+        self._add = self._writer.add_serialized if LEAN_WRITER else self._writer.add_message
         self._writer.start(profile='ros2', library=f'snake_ros {package_version()} '
                            '(python mcap writer)'.replace('  ', ' '))
         self._write_rosbag2_metadata()
@@ -244,8 +315,7 @@ class McapBagWriter:
                 info = self._topics[topic]
             except KeyError:
                 raise BagError(f'topic {topic} not added to {self.path}') from None
-            self._writer.add_message(info.channel_id, int(log_time), bytes(data),
-                                     int(publish_time))
+            self._add(info.channel_id, int(log_time), bytes(data), int(publish_time))
             info.count += 1
             self._count += 1
             self._start = log_time if self._start is None else min(self._start, log_time)
