@@ -39,10 +39,24 @@ def test_model_state_and_command_roundtrip():
             convert.command_from_msg(convert.command_msg(0, bad), 2)
 
 
+def _same_wire_bytes(msg, want):
+    """serialize_message of both agree on every byte of the message.
+
+    Not ``==`` on the two buffers: Fast CDR leaves alignment padding uninitialised
+    (see snake_ros.recording.cdr), so equal messages can serialise to buffers that
+    differ there; each must decode to ``want`` and match the zero-padded encoding.
+    """
+    from rclpy.serialization import deserialize_message, serialize_message
+    from snake_ros.recording import cdr
+    a, b = serialize_message(msg), serialize_message(want)
+    return (deserialize_message(a, type(want)) == want
+            and cdr.same_cdr(cdr.serialize(msg), a, want)
+            and cdr.same_cdr(cdr.serialize(want), b, want))
+
+
 def test_link_poses_equal_the_generated_constructors():
     """The constructor-free Pose path gives the message (and bytes) the generated code does."""
     from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion
-    from rclpy.serialization import serialize_message
     rng = np.random.default_rng(3)
     positions, yaws = rng.normal(size=(7, 2)), rng.uniform(-4.0, 4.0, 7)
     msg = convert.pose_array_msg(1_500_000_000, 'world', positions, yaws)
@@ -53,7 +67,7 @@ def test_link_poses_equal_the_generated_constructors():
                       orientation=Quaternion(z=math.sin(0.5 * a), w=math.cos(0.5 * a)))
                  for (x, y), a in zip(positions, yaws)]
     assert msg == ref
-    assert serialize_message(msg) == serialize_message(ref)
+    assert _same_wire_bytes(msg, ref)
     assert [convert.quaternion_to_yaw(p.orientation) for p in msg.poses] == pytest.approx(
         [convert.wrap_angle(a) for a in yaws], abs=1e-12)
     # on this install the fast path is the one in use (the import-time check passed)
@@ -66,7 +80,6 @@ def test_constructor_free_messages_equal_the_generated_constructors():
 
     from builtin_interfaces.msg import Time
     from geometry_msgs.msg import PoseStamped, TwistStamped
-    from rclpy.serialization import serialize_message
     from rosgraph_msgs.msg import Clock
     from sensor_msgs.msg import JointState
     from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -106,7 +119,7 @@ def test_constructor_free_messages_equal_the_generated_constructors():
     for name, (msg, want) in built.items():
         assert msg == want, name
         assert convert._same_build(msg, want), name
-        assert serialize_message(msg) == serialize_message(want), name
+        assert _same_wire_bytes(msg, want), name
     assert isinstance(built['model_state'][0].position, array.array)
     assert not convert._same_build(JointState(position=[1.0]), JointState(position=[2.0]))
     # on this install every fast builder passed its import-time check
