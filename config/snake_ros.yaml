@@ -33,7 +33,7 @@
 
     # nodes (README: ROS 2 nodes). Kept in this '/**' section so that '-p NAME:=VALUE' on the
     # command line overrides them (a '/**/NODE' section would take precedence over -p).
-    use_sim_time: true     # the monitor follows /clock; sim, gait and controller run on message stamps and set it false
+    use_sim_time: true     # for record_node and replay_node; sim, gait, controller and monitor run on message stamps and set it false
     # sim_node
     model: complex         # complex (4) | simplified (7)
     mode: lockstep         # lockstep | realtime

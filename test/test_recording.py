@@ -352,6 +352,40 @@ def _spin_until(executor, cond, timeout):
     return cond()
 
 
+def test_unstamped_messages_get_the_newest_stamp(ros_context, tmp_path):
+    """publish_time of a message without a stamp: the newest stamp so far, else the clock."""
+    from rclpy.node import Node
+    from rclpy.serialization import serialize_message
+    from sensor_msgs.msg import JointState
+    from std_msgs.msg import String
+
+    from snake_ros.recording.ros_recorder import TopicRecorder
+
+    node = Node('stamp_probe', context=ros_context)
+    path = str(tmp_path / 'stamps.mcap')
+    try:
+        with McapBagWriter(path) as writer:
+            writer.add_topic('/js', 'sensor_msgs/msg/JointState')
+            writer.add_topic('/s', 'std_msgs/msg/String')
+            recorder = TopicRecorder(node, writer, topics=[])
+            stamped, unstamped = (recorder._make_callback('/js', True),
+                                  recorder._make_callback('/s', False))
+            before = time.time_ns()
+            unstamped(serialize_message(String(data='first')))  # no stamp yet: the clock
+            for sec in (5, 3):  # out of order: the newest counts
+                js = JointState()
+                js.header.stamp.sec = sec
+                stamped(serialize_message(js))
+            unstamped(serialize_message(String(data='later')))
+            recorder.close(close_writer=False)
+        with BagReader(path) as reader:
+            got = [(m.topic, m.publish_time) for m in reader.messages()]
+        assert got[0][0] == '/s' and got[0][1] >= before  # node clock: wall time here
+        assert got[1:] == [('/js', 5 * 10**9), ('/js', 3 * 10**9), ('/s', 5 * 10**9)]
+    finally:
+        node.destroy_node()
+
+
 def test_topic_recorder_round_trip(ros_context, tmp_path):
     from pathlib import Path
 

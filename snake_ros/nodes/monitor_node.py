@@ -20,6 +20,10 @@ start (:func:`snake_ros.core.fitting.fit_coefficients`, some 10 ms viscous,
 Beyond the stability threshold (UnstablePrediction) the prediction is flagged
 invalid (NaN, valid = 0).
 
+The monitor keeps no time source (it sets ``use_sim_time`` false): every time it
+uses is a message stamp, and its recorder gives messages without a stamp the
+newest stamp recorded.
+
 With ``record`` true the monitor owns a
 :class:`~snake_ros.recording.ros_recorder.TopicRecorder` writing every topic
 of its namespace to MCAP, with the run's configuration (the text of
@@ -76,6 +80,7 @@ class MonitorNode(IntraProcessMixin, Node):
     def __init__(self, **kwargs):
         super().__init__(kwargs.pop('node_name', self.NODE_NAME), **kwargs)
         P.declare(self, self.PARAMETERS, read_only=('record', 'record_path', 'config_file'))
+        P.without_time_source(self)  # its times are the stamps of cm_pose (sim time)
         self._fit_report = None
         self._recorder = None
         self._writer = None

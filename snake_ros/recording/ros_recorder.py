@@ -27,9 +27,12 @@ API (for the monitor node and others)
   they arrived. ``log_time`` = receive wall time (ns, like rosbag2).
   ``publish_time``: with ``stamp='header'`` (default) the message's own stamp when
   its first field is a ``std_msgs/Header`` or ``builtin_interfaces/Time`` (read
-  from the CDR bytes; JointState, PoseStamped, Clock, ...), else the ``clock``
-  time; ``stamp='clock'`` always the clock (pass the node clock for sim time);
-  ``stamp='receive'`` the receive time. ``clock`` defaults to the node clock.
+  from the CDR bytes; JointState, PoseStamped, Clock, ...); a message without one
+  gets the newest non-zero stamp recorded so far (in a run of the node set, the sim
+  time: every state, pose and ``/clock`` tick carries it), or the ``clock`` time
+  before the first; ``stamp='clock'`` always the clock (pass the node clock for
+  sim time); ``stamp='receive'`` the receive time. ``clock`` defaults to the node
+  clock.
 * A timer calls :meth:`McapBagWriter.flush_if_due` so that the file is flushed at
   least every ``writer.flush_period`` seconds even when messages are rare.
 * Everything runs in the node's callbacks; a lock in the writer makes it safe
@@ -133,7 +136,8 @@ class TopicRecorder:
     stamp : {'header', 'clock', 'receive'}
         Source of ``publish_time``.
     clock : rclpy.clock.Clock, optional
-        Clock for ``stamp='clock'`` and the header fallback; default node clock.
+        Clock for ``stamp='clock'``, and for messages without a stamp before the
+        first stamped one; default node clock.
     depth : int
         Subscription keep-last depth.
 
@@ -150,6 +154,7 @@ class TopicRecorder:
         self._exclude = tuple(exclude)
         self._stamp = stamp
         self._clock = clock or node.get_clock()
+        self._newest = 0  # newest header stamp recorded [ns]: the time of unstamped messages
         self._depth = int(depth)
         self._subs = {}
         self._types = {}
@@ -234,9 +239,16 @@ class TopicRecorder:
             log_time = time.time_ns()
             if stamp == 'receive':
                 pub = log_time
+            elif stamp == 'clock':
+                pub = clock.now().nanoseconds
             else:
                 pub = stamp_from_cdr(data) if header else None
-                if pub is None:
+                if pub is not None:
+                    if pub > self._newest:
+                        self._newest = pub
+                elif self._newest:
+                    pub = self._newest
+                else:
                     pub = clock.now().nanoseconds
             try:
                 write(name, data, log_time, pub)
