@@ -157,6 +157,7 @@ def test_plant_measure_is_the_state_seen_by_sensors(seed, n):
     assert m['turn_rate'] == pytest.approx(sum(thetadot) / n, abs=1e-12)
     np.testing.assert_allclose(m['link_positions'], _chain(theta, p, snake.half_length),
                                atol=1e-12, rtol=0)
+    assert kernels.mean_heading(x, n) == m['heading']  # the sim's cm_pose-only path
     m['phi'][:] = 0.0  # each call returns its own arrays
     assert Plant(snake).measure(x)['phi'].any()
 

@@ -242,6 +242,18 @@ def complex_speeds(x, n):
 
 
 @nb.njit(cache=True)
+def mean_heading(x, n):
+    """Mean link angle of a complex-model state [rad]: the heading of :func:`measure_complex`.
+
+    The same sum in the same order, so the two agree to the last bit.
+    """
+    heading = 0.0
+    for i in range(n):
+        heading += x[i]
+    return heading / n
+
+
+@nb.njit(cache=True)
 def measure_complex(x, n, scaled_kt, out):
     """
     Fill ``out`` (5N + 4) with what the sensors report for a complex-model state ``x``.

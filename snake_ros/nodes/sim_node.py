@@ -38,6 +38,7 @@ from . import parameters as P
 from .intra_process import IntraProcessMixin
 from .runner import run
 from .. import qos
+from ..core import kernels
 from ..core.plant import Diverged, Plant
 
 EXIT_DIVERGED = 2
@@ -177,7 +178,13 @@ class SimNode(IntraProcessMixin, Node):
             outputs = self._k % self._output_every == 0
         if outputs:
             joints, pose, twist, links = self._listened(force=final)
-        if outputs and (joints or pose or twist or links):
+        if outputs and pose and not (joints or twist or links) and self._model == 'complex':
+            # only cm_pose is listened to (the bringup without recording): CM and mean heading
+            n = self._snake.n_links
+            x = self._x
+            self._pub_pose.publish(convert.pose_msg(ns, self._frame, x[n], x[n + 1],
+                                                    kernels.mean_heading(x, n)))
+        elif outputs and (joints or pose or twist or links):
             m = self._plant.measure(self._x)
             if joints:
                 self._pub_joints.publish(convert.joint_state_msg(ns, m['phi'], m['phidot'],
