@@ -115,9 +115,12 @@ class Plant:
         """
         Raise :class:`Diverged` if ``x`` is non-finite or its speeds are absurd.
 
-        Limits: CM speed ``max_speed`` [m/s], joint rates ``100 * max_speed`` [rad/s].
+        Limits: CM speed ``max_speed`` [m/s], joint rates ``100 * max_speed`` [rad/s];
+        ``ValueError`` if ``x`` is not of shape (2N + 4,).
         """
         x = np.asarray(x, float)
+        if x.shape != (self.state_size,):  # the compiled check reads by index, unchecked
+            raise ValueError(f'state must have shape ({self.state_size},), got {x.shape}')
         n = self.n_links
         if self.model == 'complex':
             finite, rate, speed = kernels.complex_speeds(x, n)
