@@ -243,7 +243,8 @@ def complex_speeds(x, n):
 
 @nb.njit(cache=True)
 def mean_heading(x, n):
-    """Mean link angle of a complex-model state [rad]: the heading of :func:`measure_complex`.
+    """
+    Mean link angle of a complex-model state [rad]: the heading of :func:`measure_complex`.
 
     The same sum in the same order, so the two agree to the last bit.
     """
