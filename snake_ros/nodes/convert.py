@@ -428,13 +428,28 @@ def twist_msg(ns, frame_id, vx, vy, wz):
     return _twist(ns, frame_id, float(vx), float(vy), float(wz))
 
 
+def _slow_pose_array(ns, frame_id, poses):
+    return PoseArray(header=_slow_header(ns, frame_id), poses=poses)
+
+
+def _fast_pose_array(ns, frame_id, poses):
+    msg = _new(PoseArray)
+    msg._header = _header(ns, frame_id)
+    msg._poses = poses
+    _checked(msg)
+    return msg
+
+
+_pose_array = _choose(_fast_pose_array, _slow_pose_array, (PoseArray, Header, Time),
+                      [(11, 'world', [_slow_planar_pose(1.0, 2.0, 0.0, 1.0)]), (0, '', [])])
+
+
 def pose_array_msg(ns, frame_id, positions, yaws):
     """``geometry_msgs/PoseArray`` of the link CMs, shape (N, 2) [m], and link angles [rad]."""
-    msg = PoseArray()
-    msg.header = _header(ns, frame_id)
-    msg.poses = [planar_pose(px, py, *yaw_to_quaternion(yaw)[2:]) for (px, py), yaw in zip(
-        np.asarray(positions, float).tolist(), np.asarray(yaws, float).tolist())]
-    return msg
+    sin, cos = math.sin, math.cos  # the quaternion of yaw_to_quaternion, inlined
+    return _pose_array(ns, frame_id, [
+        planar_pose(px, py, sin(0.5 * yaw), cos(0.5 * yaw)) for (px, py), yaw in zip(
+            np.asarray(positions, float).tolist(), np.asarray(yaws, float).tolist())])
 
 
 def float_array_msg(values):

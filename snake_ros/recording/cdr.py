@@ -98,15 +98,6 @@ class _Buffer:
             _STRINGS[key] = block
         self.raw(block)
 
-    def doubles(self, values):
-        self.align(4)
-        self.raw(_pack_u32(len(values)))
-        if len(values):
-            self.align(8)
-            if not isinstance(values, array.array) or values.typecode != 'd':
-                values = array.array('d', values)
-            self.raw(values.tobytes())
-
     def header(self, header):
         stamp = header.stamp
         self.raw(_pack_stamp(stamp.sec, stamp.nanosec))
@@ -120,14 +111,60 @@ def _clock(msg):
     return _ENCAPSULATION + _pack_stamp(msg.clock.sec, msg.clock.nanosec)
 
 
+_PREFIXES = {}
+
+
+def _prefix(frame_id, names):
+    """
+    CDR of a header's frame_id and a string sequence after the stamp, and the end offset.
+
+    Everything between the stamp and the first double sequence of a JointState or
+    JointTrajectory depends on the two only, so it is built once per (frame_id, names).
+    """
+    key = (frame_id, names)
+    hit = _PREFIXES.get(key)
+    if hit is None:
+        buf = _Buffer(encapsulated=False)
+        buf.offset = 8  # the stamp before it
+        buf.string(frame_id)
+        buf.strings(names)
+        hit = (b''.join(buf.parts), buf.offset)
+        if len(_PREFIXES) >= _CACHE_SIZE:
+            _PREFIXES.clear()
+        _PREFIXES[key] = hit
+    return hit
+
+
+def _add_doubles(parts, offset, values):
+    """Append a sequence<double> at ``offset`` to ``parts``; return the new offset."""
+    pad = -offset % 4
+    if pad:
+        parts.append(_ZEROS[:pad])
+        offset += pad
+    n = len(values)
+    parts.append(_pack_u32(n))
+    offset += 4
+    if n:
+        pad = -offset % 8
+        if pad:
+            parts.append(_ZEROS[:pad])
+            offset += pad
+        if not isinstance(values, array.array) or values.typecode != 'd':
+            values = array.array('d', values)
+        parts.append(values.tobytes())
+        offset += 8 * n
+    return offset
+
+
 def _joint_state(msg):
-    buf = _Buffer()
-    buf.header(msg.header)
-    buf.strings(msg.name)
-    buf.doubles(msg.position)
-    buf.doubles(msg.velocity)
-    buf.doubles(msg.effort)
-    return buf.bytes()
+    header = msg.header
+    stamp = header.stamp
+    block, offset = _prefix(header.frame_id, tuple(msg.name))
+    parts = [_ENCAPSULATION, _pack_stamp(stamp.sec, stamp.nanosec), block]
+    offset = _add_doubles(parts, offset, msg.position)
+    offset = _add_doubles(parts, offset, msg.velocity)
+    _add_doubles(parts, offset, msg.effort)
+    return b''.join(parts)
 
 
 def _pose_values(pose):
@@ -168,21 +205,30 @@ def _pose_array(msg):
 
 
 def _joint_trajectory(msg):
-    buf = _Buffer()
-    buf.header(msg.header)
-    buf.strings(msg.joint_names)
+    header = msg.header
+    stamp = header.stamp
+    block, offset = _prefix(header.frame_id, tuple(msg.joint_names))
+    parts = [_ENCAPSULATION, _pack_stamp(stamp.sec, stamp.nanosec), block]
     points = msg.points
-    buf.align(4)
-    buf.raw(_pack_u32(len(points)))
+    pad = -offset % 4
+    if pad:
+        parts.append(_ZEROS[:pad])
+        offset += pad
+    parts.append(_pack_u32(len(points)))
+    offset += 4
     for point in points:
-        buf.doubles(point.positions)
-        buf.doubles(point.velocities)
-        buf.doubles(point.accelerations)
-        buf.doubles(point.effort)
-        buf.align(4)
+        offset = _add_doubles(parts, offset, point.positions)
+        offset = _add_doubles(parts, offset, point.velocities)
+        offset = _add_doubles(parts, offset, point.accelerations)
+        offset = _add_doubles(parts, offset, point.effort)
+        pad = -offset % 4
+        if pad:
+            parts.append(_ZEROS[:pad])
+            offset += pad
         d = point.time_from_start
-        buf.raw(_pack_stamp(d.sec, d.nanosec))
-    return buf.bytes()
+        parts.append(_pack_stamp(d.sec, d.nanosec))
+        offset += 8
+    return b''.join(parts)
 
 
 def _samples():
