@@ -293,7 +293,7 @@ class SimNode(IntraProcessMixin, Node):
         """Return the command's input, or None (counted, throttled warning) if invalid."""
         try:
             stamp, u = convert.command_from_msg(msg, self._nj)
-            peak = float(np.abs(u).max()) if u.size else 0.0
+            peak = max(map(abs, u.tolist()), default=0.0)  # u is finite here
             if peak > self._max_command:
                 raise convert.ConversionError(
                     f'|input| {peak:.3g} exceeds max_command {self._max_command:g}')
