@@ -83,7 +83,9 @@ class IntraProcessBus:
     ----------
     budget : float
         Wall time [s] :meth:`spin_once` spends on queued deliveries before it
-        gives the executor a turn.
+        gives the executor a turn. 5 ms: an empty turn costs 0.06 ms (EventsExecutor)
+        to 0.23 ms (SingleThreadedExecutor), 5 % of a lockstep run at 1 ms (the
+        chain of callbacks of a lockstep run never leaves the queue empty).
 
     Attributes
     ----------
@@ -96,7 +98,7 @@ class IntraProcessBus:
 
     """
 
-    def __init__(self, budget=0.001):
+    def __init__(self, budget=0.005):
         self.budget = float(budget)
         self._subs = collections.defaultdict(list)
         self._publishers = collections.Counter()
