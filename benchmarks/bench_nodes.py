@@ -3,12 +3,14 @@
 Usage::
 
     python benchmarks/bench_nodes.py [--duration 2] [--rt-duration 5] [--domain 91]
+                                     [--repeat 1]
 
 * lockstep, N = 10, at 100 Hz and 1 kHz: in-process (one executor, single and
   events; with the intra-process bus, and through the middleware side by side)
   and as four processes (the console scripts); the real-time factor is sim time /
   wall time from the simulator's first step to its end, as sim_node logs it (in
-  process: as run_in_process measures it).
+  process: as run_in_process measures it). With ``--repeat R`` each lockstep
+  figure is the median of R runs, and ``<figure> runs`` lists them all.
 * realtime mode at 500 Hz, in-process: the wall intervals between steps,
   median and p99 of |interval - period|.
 * the median JointState round trip between two processes (ping and echo, no
@@ -186,10 +188,18 @@ def main():
     ap.add_argument('--skip-processes', action='store_true')
     ap.add_argument('--echo', type=int, default=None, help=argparse.SUPPRESS)
     ap.add_argument('--echo-executor', default='events', help=argparse.SUPPRESS)
+    ap.add_argument('--repeat', type=int, default=1,
+                    help='lockstep runs per figure (their median is reported)')
     args = ap.parse_args()
     if args.echo is not None:
         return _echo(args.echo, args.echo_executor)
     out = {}
+
+    def measure(key, fn, *fn_args, **fn_kwargs):
+        runs = [fn(*fn_args, **fn_kwargs) for _ in range(max(1, args.repeat))]
+        out[key] = float(np.median(runs))
+        if len(runs) > 1:
+            out[f'{key} runs'] = runs
     if not args.skip_processes:
         for ex in ('single', 'events'):
             out[f'round trip between two processes, {ex} [ms]'] = round_trip(args.domain, ex)
@@ -199,18 +209,18 @@ def main():
         for ex in ('single', 'events'):
             for intra in (False, True):
                 how = 'intra-process bus' if intra else 'middleware'
-                out[f'lockstep {rate} Hz in-process {ex}, {how}'] = lockstep_in_process(
-                    dur, rate, ex, args.domain, intra_process=intra)
+                measure(f'lockstep {rate} Hz in-process {ex}, {how}', lockstep_in_process,
+                        dur, rate, ex, args.domain, intra_process=intra)
                 print(json.dumps(out), flush=True)
         for intra in (False, True):
             how = 'intra-process bus' if intra else 'middleware'
-            out[f'lockstep {rate} Hz in-process events, {how}, outputs 10 Hz'] = \
-                lockstep_in_process(dur, rate, 'events', args.domain, output_rate=10.0,
-                                    intra_process=intra)
+            measure(f'lockstep {rate} Hz in-process events, {how}, outputs 10 Hz',
+                    lockstep_in_process, dur, rate, 'events', args.domain, output_rate=10.0,
+                    intra_process=intra)
         if not args.skip_processes:
             for ex in ('single', 'events'):
-                out[f'lockstep {rate} Hz 4 processes {ex}'] = lockstep_processes(
-                    dur, rate, ex, args.domain)
+                measure(f'lockstep {rate} Hz 4 processes {ex}', lockstep_processes,
+                        dur, rate, ex, args.domain)
                 print(json.dumps(out), flush=True)
     for ex, orate in (('single', 0.0), ('single', 10.0), ('events', 0.0), ('events', 10.0)):
         out[f'realtime 500 Hz jitter in-process {ex}, outputs {orate or 500:g} Hz'] = \

@@ -157,14 +157,16 @@ class Law:
         n = self._n
         if self.law == 'linearizing':
             # (12) and the linearisation in one compiled call (kernels.linearizing_law12)
-            refs = [np.asarray(r, float) for r in refs]
             xs, rs = self._shapes
-            if x.shape != xs or len(refs) != 3 or any(r.shape != rs for r in refs):
+            if len(refs) != 3:
+                raise ValueError(f'references must be (phi_ref, phidot_ref, phiddot_ref), got '
+                                 f'{len(refs)} arrays')
+            r0, r1, r2 = (np.asarray(r, float) for r in refs)
+            if x.shape != xs or r0.shape != rs or r1.shape != rs or r2.shape != rs:
                 raise ValueError(f'linearizing law for N = {n}: state needs {xs[0]} entries '
-                                 f'and each of 3 references {rs[0]}')
+                                 f'and each reference {rs[0]}')
             u = np.empty(n - 1)
-            kernels.linearizing_law12(x, refs[0], refs[1], refs[2], self._kp, self._kd,
-                                      self._data, u)
+            kernels.linearizing_law12(x, r0, r1, r2, self._kp, self._kd, self._data, u)
         elif self.law == 'simplified':
             phi, phid = joint_state(x, 'simplified', n)
             u = sm.linearizing_forces(x, law12(phi, phid, refs, self.gains), n, self.coeffs,

@@ -41,7 +41,7 @@ def references(psi, n_links, gait):
         [rad], [rad/s], [rad/s^2].
 
     """
-    if np.ndim(psi) == 0:  # one instant (the gait node, each period): compiled, 2 us
+    if isinstance(psi, float) or np.ndim(psi) == 0:  # one instant (the gait node): compiled
         out = np.empty((3, n_links - 1))
         _references_at(float(psi), float(gait.alpha), float(gait.omega), float(gait.delta),
                        float(gait.phi0), out)
