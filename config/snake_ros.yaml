@@ -48,6 +48,7 @@
     max_offset: 0.5235987755982988     # [rad]
     k_theta: 0.5
     transition_time: 1.0   # blend gait changes over this sim time [s], 0 = switch at once
+    lookahead: true        # also publish the next tick's references (lockstep across processes)
     # controller_node
     law: linearizing       # linearizing | simplified | pd
     torque_limit: 0.0      # [N m], 0 = none

@@ -74,6 +74,29 @@ def test_references_equal_9_to_11(ros_context):
         destroy(ex, [gait, probe])
 
 
+def test_lookahead_publishes_the_next_tick_once(ros_context):
+    """lookahead: after two equal intervals, tick t_k also brings t_k+1; a resend is answered."""
+    gait, probe, refs, gparams, clock, ex = setup(ros_context, lookahead=True)
+    try:
+        def stamps_after(t, n0):
+            clock.publish(convert.clock_msg(convert.sec_to_ns(t)))
+            spin_until(ex, lambda: False, 0.3)  # let every answer arrive
+            return [convert.stamp_to_ns(m.header.stamp) for m in refs[n0:]]
+
+        ms = 10_000_000
+        got = []
+        for t in (0.0, 0.01, 0.02, 0.03, 0.04):
+            got.append(stamps_after(t, len(refs)))
+        # 0 and 0.01: no regular interval yet; from 0.02 on each tick brings the next one
+        assert got == [[0], [ms], [2 * ms, 3 * ms], [4 * ms], [5 * ms]]
+        assert stamps_after(0.04, len(refs)) == [4 * ms]  # a resent tick: answered again
+        assert stamps_after(0.05, len(refs)) == [6 * ms]  # published ahead at 0.04 already
+        for msg in refs:
+            check(msg, OMEGA * convert.stamp_to_ns(msg.header.stamp) * 1e-9)
+    finally:
+        destroy(ex, [gait, probe])
+
+
 def test_bad_inputs_rejected_and_keeps_publishing(ros_context):
     gait, probe, refs, gparams, clock, ex = setup(ros_context, max_amplitude=1.0)
     try:

@@ -3,7 +3,13 @@ gait_node: lateral undulation references (9)-(11), driven by ``/clock``.
 
 For every ``/clock`` message (sim time t) the node publishes
 ``joint_references`` stamped t, so in lockstep the controller has the
-references of every state stamp. Its time is that ``/clock`` subscription, so
+references of every state stamp. With ``lookahead`` it also publishes, on a
+tick t_k, those of the next tick t_k + (t_k - t_k-1) once two consecutive tick
+intervals were equal, and does not repeat them when that tick comes (a resent
+tick is answered again): across processes the references then reach the
+controller before the state instead of one hop after it (the simulator
+publishes ``/clock`` t_k+1 before it steps, but the state is there first in
+nearly every period). Its time is that ``/clock`` subscription, so
 it sets ``use_sim_time`` false (a time source would take every tick a second
 time). The gait phase obeys psi' = omega over sim time (piecewise: psi = psi_a
 + omega (t - t_a), re-anchored when omega changes), so the references stay
@@ -85,7 +91,7 @@ class GaitNode(IntraProcessMixin, Node):
     DESCRIPTION = 'Lateral undulation gait (9)-(11) on sim time, with a heading controller.'
     PARAMETERS = ('n_links',) + P.GAIT_PARAMS + ('max_amplitude', 'heading_mode',
                                                  'heading_ref', 'k_theta', 'max_offset',
-                                                 'transition_time')
+                                                 'transition_time', 'lookahead')
     TOPICS = (
         ('sub', '/clock', 'rosgraph_msgs/Clock', 'each tick publishes references for it'),
         ('pub', 'joint_references', 'trajectory_msgs/JointTrajectory',
@@ -108,6 +114,8 @@ class GaitNode(IntraProcessMixin, Node):
         self.rejected = 0
         self._gait = None
         self._last_ns = None
+        self._ahead_ns = None  # stamp of the references last published ahead (lookahead)
+        self._step_ns = None   # the last tick interval [ns]
         self._psi_a = 0.0
         self._t_a = 0.0
         self._changed_at = 0.0
@@ -266,11 +274,21 @@ class GaitNode(IntraProcessMixin, Node):
 
     def _on_clock(self, msg):
         ns = convert.stamp_to_ns(msg.clock)
-        self._last_ns = ns
-        t = convert.ns_to_sec(ns)
-        self._pub_refs.publish(convert.references_msg(ns, self.references_at(t)))
+        prev, self._last_ns = self._last_ns, ns
+        if ns == prev or ns != self._ahead_ns:  # a resent tick, or one not published ahead
+            self._publish_references(ns)
+        if self._values['lookahead'] and prev is not None and ns > prev:
+            step = ns - prev
+            if step == self._step_ns:  # regular ticks (one simulator): the next is ns + step
+                self._ahead_ns = ns + step
+                self._publish_references(self._ahead_ns)
+            self._step_ns = step
         if self._values['heading_mode'] == 'heading':
             self._publish_parameters()
+
+    def _publish_references(self, ns):
+        self._pub_refs.publish(convert.references_msg(ns, self.references_at(
+            convert.ns_to_sec(ns))))
 
     def _publish_parameters(self, force=False):
         t = self.sim_time

@@ -113,6 +113,10 @@ SPECS = {
     'transition_time': Spec(1.0, 'blend a gait change over this sim time (quintic '
                             'smoothstep, references stay continuous), 0 = switch at once [s]',
                             0.0, 1000.0),
+    'lookahead': Spec(False, 'on each /clock tick also publish the references for the next '
+                      'tick (the tick plus the tick interval, when the last two intervals '
+                      'were equal): across processes they then reach the controller before '
+                      'the state; a gait change applies one tick later'),
     # controller_node
     'law': Spec('linearizing', 'control law: linearizing | simplified | pd', choices=LAWS),
     'pd_kp': Spec(_DEF_PD.kp, 'pd law proportional gain [N m/rad]', 0.0, BIG),
