@@ -93,7 +93,8 @@ class GaitNode(IntraProcessMixin, Node):
                                                  'heading_ref', 'k_theta', 'max_offset',
                                                  'transition_time', 'lookahead')
     TOPICS = (
-        ('sub', '/clock', 'rosgraph_msgs/Clock', 'each tick publishes references for it'),
+        ('sub', '/clock', 'rosgraph_msgs/Clock',
+         'each tick publishes references for it (lookahead: also for the next tick)'),
         ('pub', 'joint_references', 'trajectory_msgs/JointTrajectory',
          'one point: phi_ref [rad], phidot_ref [rad/s], phiddot_ref [rad/s^2]; '
          'stamp = sim time'),
