@@ -278,12 +278,17 @@ def measure_complex(x, n, scaled_kt, out):
         out[nj + i] = x[td + i + 1] - x[td + i]
     bx = 2 * nj + n
     by = bx + n
+    c = np.empty(n)
+    s = np.empty(n)
+    for k in range(n):
+        c[k] = math.cos(x[k])
+        s[k] = math.sin(x[k])
     for i in range(n):
         ax = 0.0
         ay = 0.0
         for k in range(n):
-            ax += scaled_kt[i, k] * math.cos(x[k])
-            ay += scaled_kt[i, k] * math.sin(x[k])
+            ax += scaled_kt[i, k] * c[k]
+            ay += scaled_kt[i, k] * s[k]
         out[bx + i] = ax + x[n]
         out[by + i] = ay + x[n + 1]
     out[by + n] = heading / n
