@@ -246,7 +246,8 @@ def mean_heading(x, n):
     """
     Mean link angle of a complex-model state [rad]: the heading of :func:`measure_complex`.
 
-    The same sum in the same order, so the two agree to the last bit.
+    :func:`measure_complex` calls it, so the simulator's cm_pose-only path and a full
+    measurement agree to the last bit.
     """
     heading = 0.0
     for i in range(n):
@@ -267,10 +268,8 @@ def measure_complex(x, n, scaled_kt, out):
     """
     nj = n - 1
     td = n + 2
-    heading = 0.0
     turn = 0.0
     for i in range(n):
-        heading += x[i]
         turn += x[td + i]
         out[2 * nj + i] = x[i]
     for i in range(nj):
@@ -291,7 +290,7 @@ def measure_complex(x, n, scaled_kt, out):
             ay += scaled_kt[i, k] * s[k]
         out[bx + i] = ax + x[n]
         out[by + i] = ay + x[n + 1]
-    out[by + n] = heading / n
+    out[by + n] = mean_heading(x, n)
     out[by + n + 1] = turn / n
     for i in range(2):
         out[by + n + 2 + i] = x[n + i]
