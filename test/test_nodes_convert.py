@@ -128,7 +128,8 @@ def test_constructor_free_messages_equal_the_generated_constructors():
                          (convert._joint_state, convert._fast_joint_state),
                          (convert._trajectory, convert._fast_trajectory),
                          (convert._pose_stamped, convert._fast_pose_stamped),
-                         (convert._twist, convert._fast_twist),
+                         (convert.planar_twist, convert._fast_planar_twist),
+                         (convert._twist_stamped, convert._fast_twist_stamped),
                          (convert._pose_array, convert._fast_pose_array)):
         assert chosen is fast
 

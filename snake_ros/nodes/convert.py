@@ -374,20 +374,32 @@ slots it fills and the result equals the constructor's (checked at import).
 """
 
 
-def _slow_pose_stamped(ns, frame_id, pose):
-    return PoseStamped(header=_slow_header(ns, frame_id), pose=pose)
+def _stamped(cls, field, samples):
+    """
+    Builders of ``cls``, a message of a Header and one ``field``: (the chosen one, the fast one).
+
+    Each takes (ns, frame_id, value); the fast one fills the slots, the slow one calls
+    the constructor, and :func:`_choose` picks on ``samples`` (values of the field).
+    """
+    slot = '_' + field
+
+    def fast(ns, frame_id, value):
+        msg = _new(cls)
+        msg._header = _header(ns, frame_id)
+        setattr(msg, slot, value)
+        _checked(msg)
+        return msg
+
+    def slow(ns, frame_id, value):
+        return cls(header=_slow_header(ns, frame_id), **{field: value})
+
+    fast.__name__ = f'_fast_{cls.__name__}'
+    samples = [(ns, f, v) for (ns,), f, v in zip(_STAMPS, ('world', '', 'odom'), samples)]
+    return _choose(fast, slow, (cls, Header, Time), samples), fast
 
 
-def _fast_pose_stamped(ns, frame_id, pose):
-    msg = _new(PoseStamped)
-    msg._header = _header(ns, frame_id)
-    msg._pose = pose
-    _checked(msg)
-    return msg
-
-
-_pose_stamped = _choose(_fast_pose_stamped, _slow_pose_stamped, (PoseStamped, Header, Time),
-                        [(7, 'world', _slow_planar_pose(1.0, 2.0, 0.0, 1.0))])
+_pose_stamped, _fast_pose_stamped = _stamped(PoseStamped, 'pose', [
+    _slow_planar_pose(1.0, 2.0, 0.0, 1.0), _slow_planar_pose(0.0, 0.0, 0.0, 1.0)])
 
 
 def pose_msg(ns, frame_id, x, y, yaw):
@@ -396,52 +408,37 @@ def pose_msg(ns, frame_id, x, y, yaw):
     return _pose_stamped(ns, frame_id, planar_pose(float(x), float(y), qz, qw))
 
 
-def _slow_twist(ns, frame_id, vx, vy, wz):
-    msg = TwistStamped()
-    msg.header = _slow_header(ns, frame_id)
-    msg.twist.linear.x = vx
-    msg.twist.linear.y = vy
-    msg.twist.angular.z = wz
-    return msg
+def _slow_planar_twist(vx, vy, wz):
+    tw = Twist()
+    tw.linear.x, tw.linear.y, tw.angular.z = vx, vy, wz
+    return tw
 
 
-def _fast_twist(ns, frame_id, vx, vy, wz):
+def _fast_planar_twist(vx, vy, wz):
     lin = _new(Vector3)
     lin._x, lin._y, lin._z = vx, vy, 0.0
     ang = _new(Vector3)
     ang._x, ang._y, ang._z = 0.0, 0.0, wz
     tw = _new(Twist)
     tw._linear, tw._angular = lin, ang
-    msg = _new(TwistStamped)
-    msg._header = _header(ns, frame_id)
-    msg._twist = tw
-    _checked(lin, ang, tw, msg)
-    return msg
+    _checked(lin, ang, tw)
+    return tw
 
 
-_twist = _choose(_fast_twist, _slow_twist, (TwistStamped, Twist, Vector3, Header, Time),
-                 [(9, 'world', 0.5, -0.25, 1.5)])
+planar_twist = _choose(_fast_planar_twist, _slow_planar_twist, (Twist, Vector3),
+                       [(0.5, -0.25, 1.5)])
+planar_twist.__doc__ = """``geometry_msgs/Twist``: linear (vx, vy, 0) [m/s], angular z [rad/s]."""
+_twist_stamped, _fast_twist_stamped = _stamped(TwistStamped, 'twist', [
+    _slow_planar_twist(0.5, -0.25, 1.5), _slow_planar_twist(0.0, 0.0, 0.0)])
 
 
 def twist_msg(ns, frame_id, vx, vy, wz):
     """``geometry_msgs/TwistStamped``: linear (vx, vy) [m/s] in ``frame_id``, angular z [rad/s]."""
-    return _twist(ns, frame_id, float(vx), float(vy), float(wz))
+    return _twist_stamped(ns, frame_id, planar_twist(float(vx), float(vy), float(wz)))
 
 
-def _slow_pose_array(ns, frame_id, poses):
-    return PoseArray(header=_slow_header(ns, frame_id), poses=poses)
-
-
-def _fast_pose_array(ns, frame_id, poses):
-    msg = _new(PoseArray)
-    msg._header = _header(ns, frame_id)
-    msg._poses = poses
-    _checked(msg)
-    return msg
-
-
-_pose_array = _choose(_fast_pose_array, _slow_pose_array, (PoseArray, Header, Time),
-                      [(11, 'world', [_slow_planar_pose(1.0, 2.0, 0.0, 1.0)]), (0, '', [])])
+_pose_array, _fast_pose_array = _stamped(
+    PoseArray, 'poses', [[_slow_planar_pose(1.0, 2.0, 0.0, 1.0)], []])
 
 
 def pose_array_msg(ns, frame_id, positions, yaws):
