@@ -53,17 +53,26 @@ def _count(topic, n=1):
 
 
 def _garbage(ex, probe, msg_type, topic, qos_profile):
-    """Undecodable payloads: dropped before the node (rmw) without harm."""
+    """
+    Undecodable payloads; return how many were sent.
+
+    A subscription to message objects never sees them (rmw drops what it cannot
+    deserialise); a raw one (a node without an intra-process bus, see
+    snake_ros.nodes.wire) gets each and must reject it.
+    """
     pub = probe.publisher(msg_type, topic, qos_profile)
     assert wait_matched(ex, pub)
+    sent = 0
     for data in GARBAGE:
         try:
             pub.publish(data)
+            sent += 1
         except Exception:  # noqa: BLE001 - rmw refuses some payloads at the sender
             pass
         _count(topic)
     for _ in range(10):
         ex.spin_once(timeout_sec=0.01)
+    return sent
 
 
 # -- gait_node ------------------------------------------------------------------------
@@ -222,8 +231,17 @@ def test_sim_commands_fuzzed(ros_context):
             np.testing.assert_allclose(sim.state, model['x'], rtol=0, atol=1e-12)
 
         one()
-        _garbage(ex, probe, JointState, 'joint_commands', qos.COMMAND)
-        assert sim.counters['rejected_commands'] == model['rejected']
+        k = sim.counters['steps']
+        before = sim.counters['rejected_commands'] + sim.counters['stale_commands']
+        sent = _garbage(ex, probe, JointState, 'joint_commands', qos.COMMAND)
+        # raw: each payload rejected, or stale (a stamp that parses but is not t_k); no step
+        seen = sent if sim._wire.raw else 0
+        assert spin_until(ex, lambda: sim.counters['rejected_commands']
+                          + sim.counters['stale_commands'] == before + seen, 5.0)
+        spin_until(ex, lambda: False, 0.05)
+        assert sim.counters['rejected_commands'] + sim.counters['stale_commands'] == before + seen
+        assert sim.counters['steps'] == k
+        model['rejected'] = sim.counters['rejected_commands']
         assert model['rejected'] > 0
         # the counters are on the diagnostics topic (1 Hz)
         n0 = len(diags)
@@ -291,8 +309,15 @@ def test_controller_inputs_fuzzed(ros_context):
             assert ctrl.counters[key] == counts[key]
 
         one()
-        _garbage(ex, probe, JointState, 'model_state', qos.STATE)
-        _garbage(ex, probe, JointTrajectory, 'joint_references', qos.STATE)
+        for msg_type, topic, key in ((JointState, 'model_state', 'rejected_states'),
+                                     (JointTrajectory, 'joint_references',
+                                      'rejected_references')):
+            sent = _garbage(ex, probe, msg_type, topic, qos.STATE)
+            if ctrl._wire.raw:  # each rejected (as the object path rejects what rmw drops)
+                counts[key] += sent
+                assert spin_until(ex, lambda: ctrl.counters[key] == counts[key], 5.0), topic
+            spin_until(ex, lambda: False, 0.05)
+            assert ctrl.counters[key] == counts[key]
         assert counts['rejected_states'] > 0 and counts['rejected_references'] > 0
         # after all that: a valid pair gives the command of compute_input
         gait = GaitParams()

@@ -8,7 +8,9 @@ stamped t, computes the input with :class:`snake_ros.core.control.Law`
 keys as the simulator's; a separate node section may change them), and
 publishes ``joint_commands`` stamped t. A resent state is answered again, with
 the same command. The node needs no clock: it sets ``use_sim_time`` false (its
-diagnostics carry the stamp of the last state, which is sim time).
+diagnostics carry the stamp of the last state, which is sim time). Without an
+intra-process bus it takes and publishes these messages serialised
+(:mod:`snake_ros.nodes.wire`).
 
 Invalid inputs (wrong sizes, NaN, inf, empty messages) are rejected with a
 throttled warning and counted; the last good references stay in use. The
@@ -28,6 +30,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from . import convert
 from . import parameters as P
+from . import wire
 from .intra_process import IntraProcessMixin
 from .runner import run
 from .. import qos
@@ -64,14 +67,17 @@ class ControllerNode(IntraProcessMixin, Node):
         self._refs = collections.OrderedDict()
         self._latest_refs = None
         self._pending = None
+        self._wire = wire.codec(self)
         self._pub = self.create_publisher(JointState, 'joint_commands', qos.COMMAND)
         self._pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', qos.STATE)
         self._last_diag = dict(self.counters)
         self._diag_timer = self.create_timer(
             1.0, self._on_diag_timer, clock=Clock(clock_type=ClockType.STEADY_TIME))
         P.install(self, self.PARAMETERS, self._validate, self._apply)
-        self.create_subscription(JointState, 'model_state', self._on_state, qos.STATE)
-        self.create_subscription(JointTrajectory, 'joint_references', self._on_refs, qos.STATE)
+        raw = self._wire.raw
+        self.create_subscription(JointState, 'model_state', self._on_state, qos.STATE, raw=raw)
+        self.create_subscription(JointTrajectory, 'joint_references', self._on_refs, qos.STATE,
+                                 raw=raw)
 
     def _validate(self, values):
         P.snake_from(values)
@@ -125,7 +131,7 @@ class ControllerNode(IntraProcessMixin, Node):
 
     def _on_state(self, msg):
         try:
-            ns, x = convert.model_state_from_msg(msg)
+            ns, x = self._wire.model_state_from(msg)
             if x.size != self._size:
                 raise convert.ConversionError(f'state has {x.size} entries, the controller '
                                               f'model (N = {self._snake.n_links}) needs '
@@ -140,7 +146,7 @@ class ControllerNode(IntraProcessMixin, Node):
 
     def _on_refs(self, msg):
         try:
-            ns, refs = convert.references_from_msg(msg)
+            ns, refs = self._wire.references_from(msg)
             if refs[0].size != self._snake.n_links - 1:
                 raise convert.ConversionError(f'{refs[0].size} references, expected '
                                               f'{self._snake.n_links - 1}')
@@ -171,7 +177,7 @@ class ControllerNode(IntraProcessMixin, Node):
             self.get_logger().error(f'control law failed at t = {ns * 1e-9:.4f} s: {exc}',
                                     throttle_duration_sec=2.0)
             return
-        self._pub.publish(convert.command_msg(ns, u))
+        self._pub.publish(self._wire.command(ns, u))
         self.counters['commands'] += 1
 
 

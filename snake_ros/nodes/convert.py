@@ -135,7 +135,12 @@ def yaw_to_quaternion(yaw):
 
 def quaternion_to_yaw(q):
     """Yaw [rad] of a ``geometry_msgs/Quaternion`` (rotation about z)."""
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
+    return yaw_of(q.x, q.y, q.z, q.w)
+
+
+def yaw_of(x, y, z, w):
+    """Yaw [rad] of the quaternion (x, y, z, w) (rotation about z)."""
+    return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
 
 
 def wrap_angle(a):
@@ -234,7 +239,11 @@ def model_state_from_msg(msg):
         If positions and velocities differ in length or are not finite.
 
     """
-    pos, vel = msg.position, msg.velocity
+    return model_state_from_arrays(stamp_to_ns(msg.header.stamp), msg.position, msg.velocity)
+
+
+def model_state_from_arrays(ns, pos, vel):
+    """(ns, x = [pos, vel]) with the checks of :func:`model_state_from_msg`."""
     n = len(pos)
     if len(vel) != n or n < 3:
         raise ConversionError(f'model_state needs equal position/velocity sizes >= 3, got '
@@ -244,7 +253,7 @@ def model_state_from_msg(msg):
     x[n:] = vel
     if not all_finite(x):
         raise ConversionError('model_state is not finite')
-    return stamp_to_ns(msg.header.stamp), x
+    return ns, x
 
 
 def joint_state_msg(ns, phi, phidot, effort, n_joints=None):
@@ -268,12 +277,17 @@ def command_from_msg(msg, n_joints):
         If effort does not have ``n_joints`` entries or is not finite.
 
     """
-    u = np.asarray(msg.effort, float)
+    return command_from_effort(stamp_to_ns(msg.header.stamp), msg.effort, n_joints)
+
+
+def command_from_effort(ns, effort, n_joints):
+    """(ns, u = a copy of ``effort``) with the checks of :func:`command_from_msg`."""
+    u = np.array(effort, float)
     if u.shape != (n_joints,):
         raise ConversionError(f'command has {u.size} efforts, expected {n_joints}')
     if not all_finite(u):
         raise ConversionError('command is not finite (NaN or inf)')
-    return stamp_to_ns(msg.header.stamp), u
+    return ns, u
 
 
 def references_msg(ns, refs):
@@ -334,16 +348,21 @@ def references_from_msg(msg):
     if len(msg.points) != 1:
         raise ConversionError(f'references need one point, got {len(msg.points)}')
     pt = msg.points[0]
-    fields = (pt.positions, pt.velocities, pt.accelerations)
-    n = len(fields[0])
-    if not (n == len(fields[1]) == len(fields[2])) or n == 0:
+    return references_from_arrays(stamp_to_ns(msg.header.stamp), pt.positions, pt.velocities,
+                                  pt.accelerations)
+
+
+def references_from_arrays(ns, positions, velocities, accelerations):
+    """(ns, (phi, phidot, phiddot)) of a point, with the checks of :func:`references_from_msg`."""
+    n = len(positions)
+    if not (n == len(velocities) == len(accelerations)) or n == 0:
         raise ConversionError('references need equal, non-empty positions, velocities and '
                               'accelerations')
     refs = np.empty((3, n))
-    refs[0], refs[1], refs[2] = fields
+    refs[0], refs[1], refs[2] = positions, velocities, accelerations
     if not all_finite(refs):
         raise ConversionError('references are not finite')
-    return stamp_to_ns(msg.header.stamp), (refs[0], refs[1], refs[2])
+    return ns, (refs[0], refs[1], refs[2])
 
 
 def _slow_planar_pose(x, y, qz, qw):
@@ -430,6 +449,12 @@ planar_twist = _choose(_fast_planar_twist, _slow_planar_twist, (Twist, Vector3),
 planar_twist.__doc__ = """``geometry_msgs/Twist``: linear (vx, vy, 0) [m/s], angular z [rad/s]."""
 _twist_stamped, _fast_twist_stamped = _stamped(TwistStamped, 'twist', [
     _slow_planar_twist(0.5, -0.25, 1.5), _slow_planar_twist(0.0, 0.0, 0.0)])
+
+
+def pose_from_msg(msg):
+    """(stamp ns, x [m], y [m], orientation (x, y, z, w)) of a ``geometry_msgs/PoseStamped``."""
+    p, q = msg.pose.position, msg.pose.orientation
+    return stamp_to_ns(msg.header.stamp), p.x, p.y, (q.x, q.y, q.z, q.w)
 
 
 def twist_msg(ns, frame_id, vx, vy, wz):

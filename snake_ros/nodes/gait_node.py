@@ -53,6 +53,7 @@ from trajectory_msgs.msg import JointTrajectory
 
 from . import convert
 from . import parameters as P
+from . import wire
 from .intra_process import IntraProcessMixin
 from .runner import run
 from .. import qos
@@ -127,10 +128,12 @@ class GaitNode(IntraProcessMixin, Node):
         self._t_c = 0.0        # sim time the current blend started
         self._T = 0.0          # its duration
         self._params_dirty = False
+        self._wire = wire.codec(self)
         self._pub_refs = self.create_publisher(JointTrajectory, 'joint_references', qos.STATE)
         self._pub_params = self.create_publisher(String, 'gait/parameters', qos.LATCHED)
         P.install(self, self.PARAMETERS, self._validate, self._apply)
-        self.create_subscription(ClockMsg, '/clock', self._on_clock, qos.CLOCK)
+        self.create_subscription(ClockMsg, '/clock', self._on_clock, qos.CLOCK,
+                                 raw=self._wire.raw)
         for topic, name in INPUT_TOPICS.items():
             self.create_subscription(Float64, topic, self._input_callback(name), qos.COMMAND)
         self._params_timer = self.create_timer(
@@ -173,7 +176,7 @@ class GaitNode(IntraProcessMixin, Node):
         if values['heading_mode'] == 'heading' and self._pose_sub is None:
             # the measured heading is needed in heading mode only
             self._pose_sub = self.create_subscription(PoseStamped, 'cm_pose', self._on_pose,
-                                                      qos.STATE)
+                                                      qos.STATE, raw=self._wire.raw)
         self._publish_parameters(force=True)
 
     # inputs
@@ -200,14 +203,18 @@ class GaitNode(IntraProcessMixin, Node):
             self._publish_parameters(force=True)
 
     def _on_pose(self, msg):
-        q = msg.pose.orientation
-        yaw = convert.quaternion_to_yaw(q)
-        if not (math.isfinite(yaw) and all(math.isfinite(v) for v in (q.x, q.y, q.z, q.w))
-                and q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w > 1e-12):
+        try:
+            _, _, _, q = self._wire.pose_from(msg)
+            yaw = convert.yaw_of(*q)
+            if not (math.isfinite(yaw) and all(map(math.isfinite, q))
+                    and sum(v * v for v in q) > 1e-12):
+                raise convert.ConversionError(
+                    f'orientation {q[0]!r}, {q[1]!r}, {q[2]!r}, {q[3]!r} is not a finite, '
+                    'non-zero quaternion')
+        except convert.ConversionError as exc:
             self.rejected += 1
-            self.get_logger().warning(
-                f'rejected cm_pose (orientation {q.x!r}, {q.y!r}, {q.z!r}, {q.w!r} is not a '
-                'finite, non-zero quaternion); heading unchanged', throttle_duration_sec=1.0)
+            self.get_logger().warning(f'rejected cm_pose ({exc}); heading unchanged',
+                                      throttle_duration_sec=1.0)
             self._params_dirty = True
             return
         self._heading = yaw
@@ -274,7 +281,12 @@ class GaitNode(IntraProcessMixin, Node):
         return phi, phid, phidd
 
     def _on_clock(self, msg):
-        ns = convert.stamp_to_ns(msg.clock)
+        try:
+            ns = self._wire.clock_ns(msg)
+        except convert.ConversionError as exc:
+            self.rejected += 1
+            self.get_logger().warning(f'rejected /clock ({exc})', throttle_duration_sec=1.0)
+            return
         prev, self._last_ns = self._last_ns, ns
         if ns == prev or ns != self._ahead_ns:  # a resent tick, or one not published ahead
             self._publish_references(ns)
@@ -288,7 +300,7 @@ class GaitNode(IntraProcessMixin, Node):
             self._publish_parameters()
 
     def _publish_references(self, ns):
-        self._pub_refs.publish(convert.references_msg(ns, self.references_at(
+        self._pub_refs.publish(self._wire.references(ns, self.references_at(
             convert.ns_to_sec(ns))))
 
     def _publish_parameters(self, force=False):

@@ -42,6 +42,7 @@ from std_msgs.msg import Float64, Float64MultiArray, String
 
 from . import convert
 from . import parameters as P
+from . import wire
 from .intra_process import IntraProcessMixin
 from .runner import run
 from .. import qos
@@ -91,6 +92,7 @@ class MonitorNode(IntraProcessMixin, Node):
         self._changed_at = -math.inf
         self._sim = {}
         self.rejected_poses = 0
+        self._wire = wire.codec(self)
         self._reset()
         self._pub_avg = self.create_publisher(Float64, 'monitor/average_velocity', qos.STATE)
         self._pub_period = self.create_publisher(Float64MultiArray, 'monitor/period', qos.STATE)
@@ -98,7 +100,8 @@ class MonitorNode(IntraProcessMixin, Node):
                                                qos.STATE)
         self._pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', qos.STATE)
         P.install(self, self.PARAMETERS, self._validate, self._apply)
-        self.create_subscription(PoseStamped, 'cm_pose', self._on_pose, qos.STATE)
+        self.create_subscription(PoseStamped, 'cm_pose', self._on_pose, qos.STATE,
+                                 raw=self._wire.raw)
         self.create_subscription(String, 'gait/parameters', self._on_gait, qos.LATCHED)
         self.create_subscription(DiagnosticArray, 'diagnostics', self._on_diag, qos.STATE)
         if self._values['record']:
@@ -228,14 +231,17 @@ class MonitorNode(IntraProcessMixin, Node):
         self._pub_pred.publish(convert.float_array_msg(data))
 
     def _on_pose(self, msg):
-        t = convert.ns_to_sec(convert.stamp_to_ns(msg.header.stamp))
-        pos = msg.pose.position
-        p = (pos.x, pos.y)  # floats: numpy on two numbers costs more than the arithmetic
-        yaw = convert.quaternion_to_yaw(msg.pose.orientation)
-        if not (math.isfinite(t) and math.isfinite(p[0]) and math.isfinite(p[1])
-                and math.isfinite(yaw)):
+        try:
+            ns, x, y, q = self._wire.pose_from(msg)
+            t = convert.ns_to_sec(ns)
+            p = (x, y)  # floats: numpy on two numbers costs more than the arithmetic
+            yaw = convert.yaw_of(*q)
+            if not (math.isfinite(t) and math.isfinite(x) and math.isfinite(y)
+                    and math.isfinite(yaw)):
+                raise convert.ConversionError('not finite')
+        except convert.ConversionError as exc:
             self.rejected_poses += 1
-            self.get_logger().warning(f'rejected a non-finite cm_pose ({self.rejected_poses} so '
+            self.get_logger().warning(f'rejected a cm_pose ({exc}; {self.rejected_poses} so '
                                       'far)', throttle_duration_sec=5.0)
             return
         if self._t is not None and t < self._t:

@@ -19,7 +19,9 @@ they have a subscriber (match counts re-read every ``OUTPUT_RECHECK`` s of wall
 time, at start and for the final state).
 
 The node ignores ``use_sim_time``: it is the clock source; every stamp it
-publishes is sim time.
+publishes is sim time. Without an intra-process bus it publishes and takes the
+loop's messages serialised (:mod:`snake_ros.nodes.wire`); the same messages on the
+wire, without rclpy's conversion of message objects.
 """
 
 import collections
@@ -35,6 +37,7 @@ from sensor_msgs.msg import JointState
 
 from . import convert
 from . import parameters as P
+from . import wire
 from .intra_process import IntraProcessMixin
 from .runner import run
 from .. import qos
@@ -88,6 +91,7 @@ class SimNode(IntraProcessMixin, Node):
         self.tick_times = collections.deque(maxlen=1_000_000)
         P.install(self, self.PARAMETERS, self._validate, self._apply)
 
+        self._wire = wire.codec(self)
         self._pub_clock = self.create_publisher(ClockMsg, '/clock', qos.CLOCK_PUBLISHER)
         self._pub_model = self.create_publisher(JointState, 'model_state', qos.STATE)
         self._pub_joints = self.create_publisher(JointState, 'joint_states', qos.STATE)
@@ -95,7 +99,8 @@ class SimNode(IntraProcessMixin, Node):
         self._pub_twist = self.create_publisher(TwistStamped, 'cm_velocity', qos.STATE)
         self._pub_links = self.create_publisher(PoseArray, 'link_poses', qos.STATE)
         self._pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', qos.STATE)
-        self.create_subscription(JointState, 'joint_commands', self._on_command, qos.COMMAND)
+        self.create_subscription(JointState, 'joint_commands', self._on_command, qos.COMMAND,
+                                 raw=self._wire.raw)
 
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._started = False
@@ -167,12 +172,13 @@ class SimNode(IntraProcessMixin, Node):
 
     # publishing
     def _publish_clock(self, k):
-        self._pub_clock.publish(convert.clock_msg(self._ns(k)))
+        self._pub_clock.publish(self._wire.clock(self._ns(k)))
 
     def _publish_state(self, outputs=None):
         ns = self._ns(self._k)
-        self._pub_model.publish(convert.model_state_msg(ns, self._x, self._model,
-                                                        self._snake.n_links, self._frame))
+        out = self._wire
+        self._pub_model.publish(out.model_state(ns, self._x, self._model, self._snake.n_links,
+                                                self._frame))
         final = outputs is True
         if outputs is None:
             outputs = self._k % self._output_every == 0
@@ -182,23 +188,23 @@ class SimNode(IntraProcessMixin, Node):
             # only cm_pose is listened to (the bringup without recording): CM and mean heading
             n = self._snake.n_links
             x = self._x
-            self._pub_pose.publish(convert.pose_msg(ns, self._frame, x[n], x[n + 1],
-                                                    kernels.mean_heading(x, n)))
+            self._pub_pose.publish(out.pose(ns, self._frame, x[n], x[n + 1],
+                                            kernels.mean_heading(x, n)))
         elif outputs and (joints or pose or twist or links):
             m = self._plant.measure(self._x)
             if joints:
-                self._pub_joints.publish(convert.joint_state_msg(ns, m['phi'], m['phidot'],
-                                                                 self._u_applied))
+                self._pub_joints.publish(out.joint_state(ns, m['phi'], m['phidot'],
+                                                         self._u_applied))
             if pose:
-                self._pub_pose.publish(convert.pose_msg(ns, self._frame, m['cm'][0],
-                                                        m['cm'][1], m['heading']))
+                self._pub_pose.publish(out.pose(ns, self._frame, m['cm'][0], m['cm'][1],
+                                                m['heading']))
             if twist:
-                self._pub_twist.publish(convert.twist_msg(
+                self._pub_twist.publish(out.twist(
                     ns, self._frame, m['cm_velocity'][0], m['cm_velocity'][1], m['turn_rate']))
             if links:
                 yaws = m.get('theta', np.full(self._snake.n_links, m['heading']))
-                self._pub_links.publish(convert.pose_array_msg(ns, self._frame,
-                                                               m['link_positions'], yaws))
+                self._pub_links.publish(out.pose_array(ns, self._frame, m['link_positions'],
+                                                       yaws))
         self._last_send = time.monotonic()
 
     def _listened(self, force=False):
@@ -292,26 +298,34 @@ class SimNode(IntraProcessMixin, Node):
     def _accept(self, msg):
         """Return the command's input, or None (counted, throttled warning) if invalid."""
         try:
-            stamp, u = convert.command_from_msg(msg, self._nj)
+            stamp, u = self._wire.command_from(msg, self._nj)
             peak = max(map(abs, u.tolist()), default=0.0)  # u is finite here
             if peak > self._max_command:
                 raise convert.ConversionError(
                     f'|input| {peak:.3g} exceeds max_command {self._max_command:g}')
         except convert.ConversionError as exc:
-            self.counters['rejected_commands'] += 1
-            self.get_logger().warning(
-                f'rejected command ({exc}); using the last good one '
-                f'({self.counters["rejected_commands"]} rejected so far)',
-                throttle_duration_sec=2.0)
+            self._reject(exc)
             return None, None
         self._last_good = u
         return stamp, u
+
+    def _reject(self, exc):
+        self.counters['rejected_commands'] += 1
+        self.get_logger().warning(
+            f'rejected command ({exc}); using the last good one '
+            f'({self.counters["rejected_commands"]} rejected so far)',
+            throttle_duration_sec=2.0)
 
     def _on_command(self, msg):
         if self.finished:
             return
         if self._mode == 'lockstep':
-            if not self._waiting or convert.stamp_to_ns(msg.header.stamp) != self._ns(self._k):
+            try:
+                stamp = self._wire.stamp_ns(msg)
+            except convert.ConversionError as exc:  # no stamp: it cannot answer the state
+                self._reject(exc)
+                return
+            if not self._waiting or stamp != self._ns(self._k):
                 self.counters['stale_commands'] += 1
                 return
             _, u = self._accept(msg)

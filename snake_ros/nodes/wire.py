@@ -1,0 +1,413 @@
+"""
+Serialised (CDR) forms of the lockstep loop's messages, for nodes on the middleware.
+
+rclpy turns a message object into its C struct field by field before Fast CDR
+writes it, and builds a new Python object field by field from every message it
+takes. Between two processes that conversion is a third of a JointState round
+trip here (0.31-0.34 ms with message objects, 0.20-0.21 ms with the same bytes
+published and taken raw). A node that talks through the middleware (no
+intra-process bus) therefore publishes the loop's messages as bytes written
+here from its arrays, and takes them with ``raw=True`` subscriptions decoded
+here, with the same checks as :mod:`snake_ros.nodes.convert` (the same
+:class:`~snake_ros.nodes.convert.ConversionError` reasons). Nothing changes on
+the wire: any ROS 2 node, ``ros2 topic echo``, a recorder or Foxglove sees the
+same messages.
+
+The encoding is plain CDR (XCDR1) little endian, as rmw_fastrtps writes it (see
+:mod:`snake_ros.recording.cdr`). A payload in another encoding (big endian, or
+XCDR2 from another middleware) is handed to ``deserialize_message`` and then to
+the object path, so it is read, only slower. At import every encoder is
+compared with ``serialize_message`` of the message :mod:`convert` builds from
+the same values, and every decoder with the object path on ``serialize_message``
+bytes; :data:`AVAILABLE` is False if one differs, and the nodes then keep
+message objects.
+
+Malformed bytes (truncated, a length beyond the payload) raise
+ConversionError, never anything else.
+"""
+
+import struct
+
+from geometry_msgs.msg import PoseStamped
+import numpy as np
+from rclpy.serialization import deserialize_message, serialize_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+
+from . import convert
+from .convert import ConversionError
+from ..recording.cdr import _ENCAPSULATION, _prefix, _string_block, _ZEROS, same_cdr
+
+_NS = convert.NS
+_stamp = struct.Struct('<iI')
+_u32 = struct.Struct('<I')
+_pose = struct.Struct('<7d')
+_twist = struct.Struct('<6d')
+_BODY = 4  # the encapsulation header before the CDR body; alignment is relative to its end
+
+
+# --- encoding --------------------------------------------------------------------
+
+def _stamp_bytes(ns):
+    sec, nsec = divmod(int(ns), _NS)
+    return _stamp.pack(sec, nsec)
+
+
+def _doubles(parts, offset, values):
+    """Append sequence<double> ``values`` at body ``offset``; return the new offset."""
+    values = np.asarray(values, dtype='<f8')
+    n = values.size
+    pad = -offset % 4
+    if n:
+        pad8 = -(offset + pad + 4) % 8
+        parts.append(b''.join((_ZEROS[:pad], _u32.pack(n), _ZEROS[:pad8], values.tobytes())))
+        return offset + pad + 4 + pad8 + 8 * n
+    parts.append(_ZEROS[:pad] + _u32.pack(0))
+    return offset + pad + 4
+
+
+def _joint_state(ns, frame_id, names, position, velocity, effort):
+    block, offset = _prefix(frame_id, names)
+    parts = [_ENCAPSULATION, _stamp_bytes(ns), block]
+    offset = _doubles(parts, offset, position)
+    offset = _doubles(parts, offset, velocity)
+    _doubles(parts, offset, effort)
+    return b''.join(parts)
+
+
+def clock(ns):
+    """``rosgraph_msgs/Clock`` at ``ns`` [ns], serialised."""
+    return _ENCAPSULATION + _stamp_bytes(ns)
+
+
+def model_state(ns, x, model, n_links, frame_id='world'):
+    """:func:`convert.model_state_msg`, serialised."""
+    x = np.asarray(x, float)
+    half = n_links + 2
+    return _joint_state(ns, frame_id, convert._state_names(model, n_links), x[:half], x[half:],
+                        ())
+
+
+def joint_state(ns, phi, phidot, effort, n_joints=None):
+    """:func:`convert.joint_state_msg`, serialised."""
+    return _joint_state(ns, '', convert._joint_names(len(phi) if n_joints is None else n_joints),
+                        phi, phidot, effort)
+
+
+def command(ns, u):
+    """:func:`convert.command_msg`, serialised."""
+    return _joint_state(ns, '', convert._joint_names(len(u)), (), (), u)
+
+
+def references(ns, refs):
+    """:func:`convert.references_msg`, serialised (one point, time_from_start 0)."""
+    phi, phid, phidd = refs
+    block, offset = _prefix('', convert._joint_names(len(phi)))
+    pad = -offset % 4
+    parts = [_ENCAPSULATION, _stamp_bytes(ns), block, _ZEROS[:pad] + _u32.pack(1)]
+    offset += pad + 4
+    offset = _doubles(parts, offset, phi)
+    offset = _doubles(parts, offset, phid)
+    offset = _doubles(parts, offset, phidd)
+    offset = _doubles(parts, offset, ())
+    parts.append(_ZEROS[:-offset % 4] + _ZEROS)  # time_from_start 0 s 0 ns
+    return b''.join(parts)
+
+
+def _header(ns, frame_id):
+    """Return encapsulation, stamp and frame_id, and the body offset after them."""
+    block = _string_block(frame_id)
+    return _ENCAPSULATION + _stamp_bytes(ns) + block, 8 + len(block)
+
+
+def pose(ns, frame_id, x, y, yaw):
+    """:func:`convert.pose_msg`, serialised."""
+    head, offset = _header(ns, frame_id)
+    qx, qy, qz, qw = convert.yaw_to_quaternion(yaw)
+    return head + _ZEROS[:-offset % 8] + _pose.pack(x, y, 0.0, qx, qy, qz, qw)
+
+
+def twist(ns, frame_id, vx, vy, wz):
+    """:func:`convert.twist_msg`, serialised."""
+    head, offset = _header(ns, frame_id)
+    return head + _ZEROS[:-offset % 8] + _twist.pack(vx, vy, 0.0, 0.0, 0.0, wz)
+
+
+def pose_array(ns, frame_id, positions, yaws):
+    """:func:`convert.pose_array_msg`, serialised."""
+    head, offset = _header(ns, frame_id)
+    positions = np.asarray(positions, float)
+    yaws = np.asarray(yaws, float)
+    n = len(yaws)
+    pad = -offset % 4
+    out = [head, _ZEROS[:pad], _u32.pack(n)]
+    offset += pad + 4
+    if n:
+        poses = np.zeros((n, 7))
+        poses[:, :2] = positions[:, :2]
+        poses[:, 5] = np.sin(0.5 * yaws)
+        poses[:, 6] = np.cos(0.5 * yaws)
+        out += [_ZEROS[:-offset % 8], poses.tobytes()]
+    return b''.join(out)
+
+
+# --- decoding --------------------------------------------------------------------
+
+def _plain(data):
+    """Return True for a little-endian plain CDR payload (else: deserialize_message)."""
+    return data[:4] == _ENCAPSULATION
+
+
+def _ns(data):
+    """Stamp [ns] of a header (or Clock) at the start of the body."""
+    sec, nsec = _stamp.unpack_from(data, _BODY)
+    return sec * _NS + nsec
+
+
+def _skip_string(data, offset):
+    offset += -offset % 4
+    (n,) = _u32.unpack_from(data, _BODY + offset)
+    end = offset + 4 + n
+    if _BODY + end > len(data):
+        raise ConversionError('string beyond the end of the payload')
+    return end
+
+
+# body offset after the header and a string sequence, by the bytes between them
+_AFTER_NAMES = {}
+
+
+def _after_names(data):
+    """Body offset after header.frame_id and the string sequence that follows it."""
+    for prefix, end in _AFTER_NAMES.get(len(data), ()):
+        if data.startswith(prefix, _BODY + 8):
+            return end
+    offset = _skip_string(data, 8)
+    offset += -offset % 4
+    (count,) = _u32.unpack_from(data, _BODY + offset)
+    if count > len(data):
+        raise ConversionError('string sequence longer than the payload')
+    offset += 4
+    for _ in range(count):
+        offset = _skip_string(data, offset)
+    known = _AFTER_NAMES.setdefault(len(data), [])
+    if len(known) < 4 and len(_AFTER_NAMES) < 256:
+        known.append((bytes(data[_BODY + 8:_BODY + offset]), offset))
+    return offset
+
+
+def _read_doubles(data, offset):
+    """(array, new body offset) of the sequence<double> at body ``offset``."""
+    offset += -offset % 4
+    (n,) = _u32.unpack_from(data, _BODY + offset)
+    offset += 4
+    if not n:
+        return np.empty(0), offset
+    offset += -offset % 8
+    end = offset + 8 * n
+    if _BODY + end > len(data):
+        raise ConversionError('sequence beyond the end of the payload')
+    return np.frombuffer(data, '<f8', n, _BODY + offset), end
+
+
+def _decoder(parse, cls, fallback):
+    """Wrap ``parse(data)``: other encodings via deserialize_message, errors as ConversionError."""
+    def decode(data, *args):
+        if _plain(data):
+            try:
+                return parse(data, *args)
+            except ConversionError:
+                raise
+            except (struct.error, ValueError) as exc:  # cut short
+                raise ConversionError(f'malformed {cls.__name__} payload ({exc})') from None
+        try:
+            msg = deserialize_message(bytes(data), cls)
+        except Exception as exc:  # noqa: B902 - rmw's error for bytes it cannot read
+            raise ConversionError(f'malformed {cls.__name__} payload ({exc})') from None
+        return fallback(msg, *args)
+    decode.__doc__ = parse.__doc__
+    decode.msg_type = cls
+    decode.fallback = fallback
+    return decode
+
+
+def _stamp_ns(data):
+    """Header stamp [ns] of a serialised stamped message."""
+    if len(data) < _BODY + 8:
+        raise ConversionError('payload shorter than a header stamp')
+    return _ns(data)
+
+
+def _clock_ns(data):
+    """Sim time [ns] of a serialised ``rosgraph_msgs/Clock``."""
+    if len(data) < _BODY + 8:
+        raise ConversionError('Clock payload shorter than a stamp')
+    return _ns(data)
+
+
+def _joint_state_fields(data):
+    offset = _after_names(data)
+    pos, offset = _read_doubles(data, offset)
+    vel, offset = _read_doubles(data, offset)
+    eff, _ = _read_doubles(data, offset)
+    return pos, vel, eff
+
+
+def _model_state_from(data):
+    """:func:`convert.model_state_from_msg` of the serialised message."""
+    pos, vel, _ = _joint_state_fields(data)
+    return convert.model_state_from_arrays(_ns(data), pos, vel)
+
+
+def _command_from(data, n_joints):
+    """:func:`convert.command_from_msg` of the serialised message."""
+    _, _, eff = _joint_state_fields(data)
+    return convert.command_from_effort(_ns(data), eff, n_joints)
+
+
+def _references_from(data):
+    """:func:`convert.references_from_msg` of the serialised message."""
+    offset = _after_names(data)
+    offset += -offset % 4
+    (count,) = _u32.unpack_from(data, _BODY + offset)
+    if count != 1:
+        raise ConversionError(f'references need one point, got {count}')
+    offset += 4
+    fields = []
+    for _ in range(4):  # positions, velocities, accelerations, effort
+        values, offset = _read_doubles(data, offset)
+        fields.append(values)
+    if _BODY + offset + -offset % 4 + 8 > len(data):
+        raise ConversionError('time_from_start beyond the end of the payload')
+    return convert.references_from_arrays(_ns(data), *fields[:3])
+
+
+def _pose_from(data):
+    """:func:`convert.pose_from_msg` of the serialised message: (ns, x, y, quaternion)."""
+    offset = _skip_string(data, 8)
+    offset += -offset % 8
+    px, py, _, qx, qy, qz, qw = _pose.unpack_from(data, _BODY + offset)
+    return _ns(data), px, py, (qx, qy, qz, qw)
+
+
+stamp_ns = _decoder(_stamp_ns, JointState, lambda msg: convert.stamp_to_ns(msg.header.stamp))
+clock_ns = _decoder(_clock_ns, Clock, lambda msg: convert.stamp_to_ns(msg.clock))
+model_state_from = _decoder(_model_state_from, JointState, convert.model_state_from_msg)
+command_from = _decoder(_command_from, JointState, convert.command_from_msg)
+references_from = _decoder(_references_from, JointTrajectory, convert.references_from_msg)
+pose_from = _decoder(_pose_from, PoseStamped, convert.pose_from_msg)
+
+
+# --- what a node uses ------------------------------------------------------------
+
+class Codec:
+    """
+    The loop messages' builders and parsers of a node: serialised or message objects.
+
+    Builders: ``clock(ns)``, ``model_state(ns, x, model, n_links, frame_id)``,
+    ``joint_state(ns, phi, phidot, effort)``, ``command(ns, u)``,
+    ``references(ns, refs)``, ``pose(ns, frame_id, x, y, yaw)``,
+    ``twist(ns, frame_id, vx, vy, wz)``, ``pose_array(ns, frame_id, positions, yaws)``.
+    Parsers (ConversionError on bad input): ``stamp_ns(msg)``, ``clock_ns(msg)``,
+    ``model_state_from(msg)``, ``command_from(msg, n_joints)``,
+    ``references_from(msg)``, ``pose_from(msg)``. ``raw`` is the ``raw`` argument
+    of the node's subscriptions to these topics.
+    """
+
+    __slots__ = ('raw', 'clock', 'model_state', 'joint_state', 'command', 'references', 'pose',
+                 'twist', 'pose_array', 'stamp_ns', 'clock_ns', 'model_state_from',
+                 'command_from', 'references_from', 'pose_from')
+
+    def __init__(self, raw):
+        self.raw = raw
+        if raw:
+            self.clock, self.model_state, self.joint_state = clock, model_state, joint_state
+            self.command, self.references, self.pose = command, references, pose
+            self.twist, self.pose_array = twist, pose_array
+            decoders = (stamp_ns, clock_ns, model_state_from, command_from, references_from,
+                        pose_from)
+        else:
+            c = convert
+            self.clock, self.model_state, self.joint_state = (c.clock_msg, c.model_state_msg,
+                                                              c.joint_state_msg)
+            self.command, self.references, self.pose = c.command_msg, c.references_msg, c.pose_msg
+            self.twist, self.pose_array = c.twist_msg, c.pose_array_msg
+            decoders = tuple(d.fallback for d in (stamp_ns, clock_ns, model_state_from,
+                                                  command_from, references_from, pose_from))
+        (self.stamp_ns, self.clock_ns, self.model_state_from, self.command_from,
+         self.references_from, self.pose_from) = decoders
+
+
+def codec(node):
+    """
+    Return the :class:`Codec` of a node: serialised on the middleware, objects on a bus.
+
+    A node with an intra-process bus (see :mod:`snake_ros.nodes.intra_process`)
+    hands message objects to its local subscribers without serialising them, so
+    it keeps objects; every other node (one per process, or the in-process
+    bringup on the middleware) uses serialised messages if :data:`AVAILABLE`.
+    """
+    bus = getattr(node, 'intra_process_bus', None)
+    return Codec(raw=AVAILABLE and bus is None)
+
+
+# --- the import-time check -------------------------------------------------------
+
+def _same(a, b):
+    if isinstance(a, tuple):
+        return isinstance(b, tuple) and len(a) == len(b) and all(map(_same, a, b))
+    if isinstance(a, np.ndarray):
+        return isinstance(b, np.ndarray) and a.shape == b.shape and np.array_equal(a, b)
+    return type(a) is type(b) and (a == b or (a != a and b != b))
+
+
+def _check():
+    """Return True if every encoder and decoder agrees with rclpy on sample messages."""
+    x = np.array([0.1, -0.2, 0.3, 1.5, -2.5, 0.01, 0.02, -0.03, 0.5, 0.25])
+    u = np.array([1.0, -2.0, 0.5])
+    refs = (np.array([0.1, 0.2, 0.3]), np.array([-1.0, 0.0, 1.0]), np.array([2.0, 3.0, 4.0]))
+    pairs = []
+    for ns in (0, 1_500_000_001, 7 * _NS + 999_999_999):
+        pairs += [
+            (clock(ns), convert.clock_msg(ns)),
+            (model_state(ns, x, 'complex', 3), convert.model_state_msg(ns, x, 'complex', 3)),
+            (model_state(ns, x[:8], 'simplified', 2, 'w'),
+             convert.model_state_msg(ns, x[:8], 'simplified', 2, 'w')),
+            (joint_state(ns, u, u[::-1], u * 2), convert.joint_state_msg(ns, u, u[::-1], u * 2)),
+            (command(ns, u), convert.command_msg(ns, u)),
+            (references(ns, refs), convert.references_msg(ns, refs)),
+            (pose(ns, 'world', 1.5, -2.0, 0.75), convert.pose_msg(ns, 'world', 1.5, -2.0, 0.75)),
+            (pose(ns, 'ab', 1.5, -2.0, -3.0), convert.pose_msg(ns, 'ab', 1.5, -2.0, -3.0)),
+            (twist(ns, 'odom', 0.1, 0.2, 0.3), convert.twist_msg(ns, 'odom', 0.1, 0.2, 0.3)),
+            (pose_array(ns, 'xyz', x[:6].reshape(3, 2), x[6:9]),
+             convert.pose_array_msg(ns, 'xyz', x[:6].reshape(3, 2), x[6:9])),
+            (pose_array(ns, '', np.empty((0, 2)), ()),
+             convert.pose_array_msg(ns, '', np.empty((0, 2)), ())),
+        ]
+    for data, msg in pairs:
+        if not same_cdr(data, serialize_message(msg), msg):
+            return False
+    for _, msg in pairs:
+        ref = serialize_message(msg)
+        for decode in (clock_ns, model_state_from, command_from, references_from, pose_from):
+            if decode.msg_type is not type(msg):
+                continue
+            args = (3,) if decode is command_from else ()
+            try:
+                expected = decode.fallback(msg, *args)
+            except ConversionError as exc:
+                expected = str(exc)
+            try:
+                got = decode(ref, *args)
+            except ConversionError as exc:
+                got = str(exc)
+            if not _same(got, expected):
+                return False
+    return True
+
+
+try:
+    AVAILABLE = _check()
+except Exception:  # noqa: B902 - unexpected generated code or rmw: keep message objects
+    AVAILABLE = False

@@ -1,0 +1,217 @@
+"""The serialised loop messages (snake_ros.nodes.wire) against rclpy and the object path."""
+
+import struct
+
+from builtin_interfaces.msg import Time
+from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, Quaternion, TwistStamped
+from hypothesis import given, settings
+from hypothesis import strategies as st
+import numpy as np
+import pytest
+from rclpy.serialization import deserialize_message, serialize_message
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from snake_ros.nodes import convert, wire
+from snake_ros.nodes.intra_process import IntraProcessBus
+from snake_ros.recording.cdr import same_cdr
+from std_msgs.msg import Header
+from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+
+EXAMPLES = settings(max_examples=150, deadline=None)
+anyfloat = st.floats(width=64)  # NaN and inf too: the checks must see them
+finite = st.floats(allow_nan=False, allow_infinity=False, width=64, min_value=-1e6,
+                   max_value=1e6)
+texts = st.text(st.characters(blacklist_characters='\x00', blacklist_categories=('Cs',)),
+                max_size=9)
+doubles = st.lists(anyfloat, max_size=14)
+stamps = st.builds(Time, sec=st.integers(0, 2**31 - 1), nanosec=st.integers(0, 999_999_999))
+headers = st.builds(Header, stamp=stamps, frame_id=texts)
+points = st.builds(JointTrajectoryPoint, positions=doubles, velocities=doubles,
+                   accelerations=doubles, effort=doubles)
+states = st.builds(JointState, header=headers, name=st.lists(texts, max_size=12),
+                   position=doubles, velocity=doubles, effort=doubles)
+trajectories = st.builds(JointTrajectory, header=headers, joint_names=st.lists(texts, max_size=6),
+                         points=st.lists(points, max_size=3))
+poses = st.builds(PoseStamped, header=headers, pose=st.builds(
+    Pose, position=st.builds(Point, x=anyfloat, y=anyfloat, z=anyfloat),
+    orientation=st.builds(Quaternion, x=anyfloat, y=anyfloat, z=anyfloat, w=anyfloat)))
+
+# (decoder, the object path it must agree with, extra arguments, message strategy)
+DECODERS = [
+    (wire.stamp_ns, lambda m: convert.stamp_to_ns(m.header.stamp), (), states),
+    (wire.clock_ns, lambda m: convert.stamp_to_ns(m.clock), (),
+     st.builds(Clock, clock=stamps)),
+    (wire.model_state_from, convert.model_state_from_msg, (), states),
+    (wire.command_from, convert.command_from_msg, (3,), states),
+    (wire.references_from, convert.references_from_msg, (), trajectories),
+    (wire.pose_from, convert.pose_from_msg, (), poses),
+]
+
+
+def outcome(fn, *args):
+    """fn's result, or ('rejected', reason) for a ConversionError (any other error escapes)."""
+    try:
+        return fn(*args)
+    except convert.ConversionError as exc:
+        return ('rejected', str(exc))
+
+
+def same(a, b):
+    if isinstance(a, tuple):
+        return isinstance(b, tuple) and len(a) == len(b) and all(map(same, a, b))
+    if isinstance(a, np.ndarray):
+        return isinstance(b, np.ndarray) and a.shape == b.shape and \
+            np.array_equal(a, b, equal_nan=True)
+    return type(a) is type(b) and (a == b or (a != a and b != b))
+
+
+def test_available():
+    assert wire.AVAILABLE, 'the encoders or decoders disagree with rclpy on this install'
+
+
+@pytest.mark.parametrize('case', range(len(DECODERS)), ids=lambda i: DECODERS[i][0].__name__)
+def test_decoder_equals_object_path(case):
+    """Every message: the same values, or the same rejection, as rclpy's object + convert."""
+    decode, reference, args, messages = DECODERS[case]
+    if decode is wire.command_from:
+        messages = st.tuples(messages, st.integers(0, 4))
+
+    @EXAMPLES
+    @given(messages)
+    def check(item):
+        msg, n = item if decode is wire.command_from else (item, None)
+        extra = (n,) if n is not None else args
+        data = serialize_message(msg)
+        got = outcome(decode, data, *extra)
+        assert same(got, outcome(reference, msg, *extra)), (msg, got)
+    check()
+
+
+def test_decoders_on_valid_loop_messages():
+    """The messages the nodes send: parsed to the values they were built from."""
+    x = np.linspace(-1.0, 1.0, 24)
+    ns = 12_345_678_901
+    assert same(wire.model_state_from(wire.model_state(ns, x, 'complex', 10)), (ns, x))
+    u = np.array([0.5, -1.5, 2.0])
+    assert same(wire.command_from(wire.command(ns, u), 3), (ns, u))
+    refs = (x[:9], x[9:18], -x[:9])
+    got = wire.references_from(wire.references(ns, refs))
+    assert got[0] == ns and all(np.array_equal(a, b) for a, b in zip(got[1], refs))
+    t, px, py, q = wire.pose_from(wire.pose(ns, 'world', 1.25, -0.5, 0.75))
+    assert (t, px, py) == (ns, 1.25, -0.5)
+    assert convert.yaw_of(*q) == pytest.approx(0.75, abs=1e-15)
+    assert wire.clock_ns(wire.clock(ns)) == ns
+
+
+@EXAMPLES
+@given(ns=st.integers(0, 2**40), frame=texts, n=st.integers(0, 12),
+       values=st.lists(finite, min_size=48, max_size=48))
+def test_encoders_equal_rclpy(ns, frame, n, values):
+    """Each encoder: the bytes serialize_message writes for the message convert builds."""
+    v = np.array(values)
+    pairs = [
+        (wire.clock(ns), convert.clock_msg(ns)),
+        (wire.joint_state(ns, v[:n], v[12:12 + n], v[24:24 + n]),
+         convert.joint_state_msg(ns, v[:n], v[12:12 + n], v[24:24 + n])),
+        (wire.command(ns, v[:n]), convert.command_msg(ns, v[:n])),
+        (wire.pose(ns, frame, v[0], v[1], v[2]), convert.pose_msg(ns, frame, v[0], v[1], v[2])),
+        (wire.twist(ns, frame, v[0], v[1], v[2]), convert.twist_msg(ns, frame, v[0], v[1], v[2])),
+        (wire.pose_array(ns, frame, v[:2 * n].reshape(n, 2), v[24:24 + n]),
+         convert.pose_array_msg(ns, frame, v[:2 * n].reshape(n, 2), v[24:24 + n])),
+    ]
+    if n >= 3:
+        half = n // 2 + 1  # a complex-model state of N = half - 2 links
+        pairs.append((wire.model_state(ns, v[:2 * half], 'complex', half - 2, frame),
+                      convert.model_state_msg(ns, v[:2 * half], 'complex', half - 2, frame)))
+    if n >= 1:
+        refs = (v[:n], v[12:12 + n], v[24:24 + n])
+        pairs.append((wire.references(ns, refs), convert.references_msg(ns, refs)))
+    for data, msg in pairs:
+        assert isinstance(data, bytes)
+        assert same_cdr(data, serialize_message(msg), msg), type(msg).__name__
+
+
+@pytest.mark.parametrize('case', range(len(DECODERS)), ids=lambda i: DECODERS[i][0].__name__)
+def test_truncated_payloads_rejected(case):
+    """
+    Every prefix of a valid payload: rejected, or read as rclpy reads it; never a crash.
+
+    Fast CDR reads a sequence cut short as empty (with a message on stderr); the
+    decoders reject it instead. stamp_ns reads the stamp only (the full parse that
+    follows it rejects the rest).
+    """
+    decode, reference, args, _ = DECODERS[case]
+    x = np.linspace(-1.0, 1.0, 8)
+    msgs = {wire.stamp_ns: convert.model_state_msg(7, x, 'complex', 2, 'frame'),
+            wire.clock_ns: convert.clock_msg(3 * convert.NS + 5),
+            wire.model_state_from: convert.model_state_msg(7, x, 'complex', 2, 'frame'),
+            wire.command_from: convert.command_msg(9, x[:3]),
+            wire.references_from: convert.references_msg(11, (x[:3], x[3:6], x[5:])),
+            wire.pose_from: convert.pose_msg(13, 'odom', 1.0, 2.0, 0.5)}
+    msg = msgs[decode]
+    data = serialize_message(msg)
+    accepted = 0
+    for end in range(len(data) + 1):
+        cut = data[:end]
+        got = outcome(decode, cut, *args)
+        if isinstance(got, tuple) and got[0] == 'rejected':
+            continue
+        accepted += 1
+        if decode is wire.stamp_ns:
+            assert end >= 12 and got == reference(msg)
+            continue
+        readable = deserialize_message(cut, decode.msg_type)  # rclpy reads it too
+        assert same(got, reference(readable, *args)) and same(got, reference(msg, *args)), end
+    assert accepted >= 1  # the whole payload at least
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.binary(max_size=200), st.booleans())
+def test_random_bytes_never_crash(data, plain):
+    """Arbitrary payloads: a value or a ConversionError from every decoder."""
+    if plain:
+        data = b'\x00\x01\x00\x00' + data  # past the encapsulation check, into our parser
+    for decode, _, args, _ in DECODERS:
+        outcome(decode, data, *args)
+
+
+def test_other_encodings_read_through_rclpy():
+    """A big-endian payload is not ours to parse: deserialize_message reads it."""
+    be = b'\x00\x00\x00\x00' + struct.pack('>iI', 12, 345)
+    assert wire.clock_ns(be) == 12 * convert.NS + 345
+    assert wire.stamp_ns(b'\x00\x00\x00\x00' + struct.pack('>iI', 1, 2) + b'\x00' * 24) \
+        == convert.NS + 2
+
+
+def test_check_rejects_a_wrong_encoder(monkeypatch):
+    """AVAILABLE is False when one encoder differs from rclpy (the nodes keep objects)."""
+    assert wire._check()
+    monkeypatch.setattr(wire, 'twist', lambda ns, f, vx, vy, wz: wire.pose(ns, f, vx, vy, wz))
+    assert not wire._check()
+
+
+def test_check_rejects_a_wrong_decoder(monkeypatch):
+    good = wire.pose_from
+
+    def swapped(data):
+        ns, x, y, q = good(data)
+        return ns, y, x, q
+    swapped.msg_type, swapped.fallback = good.msg_type, good.fallback
+    monkeypatch.setattr(wire, 'pose_from', swapped)
+    assert not wire._check()
+
+
+def test_codec_raw_only_without_a_bus():
+    class Plain:
+        intra_process_bus = None
+
+    class OnBus:
+        intra_process_bus = IntraProcessBus()
+    assert wire.codec(Plain()).raw is wire.AVAILABLE
+    objects = wire.codec(OnBus())
+    assert not objects.raw
+    msg = objects.model_state(5, np.arange(8.0), 'complex', 2)
+    assert isinstance(msg, JointState)
+    assert same(objects.model_state_from(msg), wire.model_state_from(serialize_message(msg)))
+    assert isinstance(objects.twist(5, 'w', 1.0, 2.0, 3.0), TwistStamped)
+    assert isinstance(objects.pose_array(5, 'w', np.zeros((2, 2)), np.zeros(2)), PoseArray)
