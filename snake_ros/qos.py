@@ -2,23 +2,30 @@
 Named QoS profiles of the snake_ros topics.
 
 ``STATE``
-    Reliable, keep last 10, volatile: ``joint_states``, ``model_state``,
-    ``cm_pose``, ``cm_velocity``, ``link_poses``, ``joint_references`` and the
-    monitor's outputs. Reliable so that the lockstep handshake loses nothing.
+    Reliable, keep last 1000, volatile: what the loop publishes every period,
+    ``model_state``, ``joint_commands``, ``joint_references``, ``joint_states``,
+    ``cm_pose``, ``cm_velocity``, ``link_poses``, and the monitor's outputs.
+    Reliable so that the lockstep handshake loses nothing; deep because a lockstep
+    run does not wait for its other subscribers: a recorder process starved of
+    CPU falls behind, and a sample it has not acknowledged when the publisher's
+    history wraps is lost to it (with depth 10 a recorder beside four busy
+    processes lost states; 1000 is some 0.6 s of a lockstep run here, and cost
+    nothing measurable in its speed).
 ``COMMAND``
-    Reliable, keep last 10, volatile: ``joint_commands`` and the ``gait/*`` inputs.
+    Reliable, keep last 10, volatile: the ``gait/*`` inputs.
 ``LATCHED``
     Reliable, transient local, depth 1: ``gait/parameters`` (a late subscriber
     still gets the current gait).
 ``CLOCK``
     As rosgraph's ``/clock`` for subscribers: best effort, keep last 1 (what
-    rclpy's time source uses). ``CLOCK_PUBLISHER`` is reliable, keep last 1,
-    which matches both best-effort and reliable subscribers.
+    rclpy's time source uses). ``CLOCK_PUBLISHER`` is reliable, keep last 1000,
+    which matches both best-effort and reliable subscribers, and is deep for the
+    reason STATE is (a reliable recorder of ``/clock``).
 """
 
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-STATE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+STATE = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                    reliability=ReliabilityPolicy.RELIABLE,
                    durability=DurabilityPolicy.VOLATILE)
 COMMAND = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
@@ -30,7 +37,7 @@ LATCHED = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
 CLOCK = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                    reliability=ReliabilityPolicy.BEST_EFFORT,
                    durability=DurabilityPolicy.VOLATILE)
-CLOCK_PUBLISHER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+CLOCK_PUBLISHER = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                              reliability=ReliabilityPolicy.RELIABLE,
                              durability=DurabilityPolicy.VOLATILE)
 

@@ -30,7 +30,7 @@ def test_torques_equal_compute_input(ros_context, law):
     ctrl = ControllerNode(context=ros_context, parameter_overrides=[
         Parameter(k, value=v) for k, v in overrides.items()])
     probe = Probe(ros_context)
-    cmds = probe.listen(JointState, 'joint_commands', qos.COMMAND)
+    cmds = probe.listen(JointState, 'joint_commands', qos.STATE)
     state_pub = probe.publisher(JointState, 'model_state', qos.STATE)
     refs_pub = probe.publisher(type(convert.references_msg(0, ([0.0],) * 3)),
                                'joint_references', qos.STATE)

@@ -25,7 +25,7 @@ def setup(ctx, **overrides):
     probe = Probe(ctx)
     states = probe.listen(JointState, 'model_state', qos.STATE)
     joints = probe.listen(JointState, 'joint_states', qos.STATE)
-    cmd = probe.publisher(JointState, 'joint_commands', qos.COMMAND)
+    cmd = probe.publisher(JointState, 'joint_commands', qos.STATE)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(sim)
     ex.add_node(probe)

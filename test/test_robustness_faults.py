@@ -33,6 +33,7 @@ from snake_ros.nodes import convert
 
 CONFIG = default_config_path()
 N = 6
+HOGS = 4  # busy processes beside the run, on the 2 cores here
 FAULTS = []
 
 
@@ -76,7 +77,7 @@ def test_controller_killed_realtime_zero_torque(ros_context, ros_env, tmp_path):
     timeout = 0.1
     probe = Probe(ros_context)
     joints = probe.listen(JointState, 'joint_states', qos.STATE)
-    cmds = probe.listen(JointState, 'joint_commands', qos.COMMAND)
+    cmds = probe.listen(JointState, 'joint_commands', qos.STATE)
     diags = probe.listen(DiagnosticArray, 'diagnostics', qos.STATE)
     ex = SingleThreadedExecutor(context=ros_context)
     ex.add_node(probe)
@@ -244,6 +245,53 @@ def test_recorder_sigkill_readable_and_restart_new_file(ros_context, ros_env, tm
     finally:
         stop_processes(procs, grace=3.0)
         destroy(ex, [probe])
+
+
+@pytest.mark.slow
+def test_recorder_process_loses_nothing_under_cpu_load(ros_env, tmp_path):
+    """
+    CPU hogs beside a lockstep run and a record_node process: every message recorded.
+
+    The lockstep loop does not wait for a recorder; a recorder process starved of
+    CPU falls behind, and what it has not acknowledged when the publisher's
+    keep-last history wraps is lost (with depth 10 it lost states here).
+    """
+    from snake_ros.recording import BagReader
+    path = str(tmp_path / 'loaded.mcap')
+    duration = 8.0
+    steps = int(round(duration * 100))
+    common = dict(n_links=N)
+    hogs = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(HOGS)]
+    procs = []
+    try:
+        procs = [_start('record_node', ros_env, dict(record_path=path), tmp_path, module=True),
+                 _start('gait_node', ros_env, common, tmp_path),
+                 _start('controller_node', ros_env, common, tmp_path),
+                 _start('sim_node', ros_env, dict(common, start_subscribers=1,
+                                                  duration=duration), tmp_path)]
+        sim = procs[-1][1]
+        assert sim.wait(timeout=240) == 0, _log(tmp_path, 'sim_node')
+        codes = stop_processes(procs, grace=10.0)
+        assert codes['record_node'] in (0, -signal.SIGINT), _log(tmp_path, 'record_node')
+    finally:
+        for hog in hogs:
+            hog.kill()
+            hog.wait()
+        stop_processes(procs, grace=3.0)
+    FAULTS.append('CPU load')
+    with BagReader(path, allow_recovery=False) as reader:
+        ks = {}
+        for m in reader.decoded(topics=['/model_state', '/cm_pose', '/joint_commands',
+                                        '/joint_references', '/clock']):
+            stamp = m.message.clock if m.topic == '/clock' else m.message.header.stamp
+            ks.setdefault(m.topic, set()).add(round(convert.stamp_to_ns(stamp) * 1e-7))
+    # cm_pose gates the start (start_subscribers); the recorder subscribes to the other
+    # topics as it discovers them, maybe after t = 0: from then on, every message
+    assert ks['/cm_pose'] == set(range(steps + 1))
+    for topic in ('/model_state', '/joint_commands', '/joint_references', '/clock'):
+        got = ks[topic]  # (the gait's lookahead may add the tick after the last)
+        missing = set(range(min(got), steps + 1)) - got
+        assert not missing, (topic, sorted(missing)[:20])
 
 
 @pytest.mark.slow

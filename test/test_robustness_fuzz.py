@@ -192,7 +192,7 @@ def test_sim_commands_fuzzed(ros_context):
     probe = Probe(ros_context)
     states = probe.listen(JointState, 'model_state', qos.STATE)
     diags = probe.listen(DiagnosticArray, 'diagnostics', qos.STATE)
-    cmd = probe.publisher(JointState, 'joint_commands', qos.COMMAND)
+    cmd = probe.publisher(JointState, 'joint_commands', qos.STATE)
     ex = SingleThreadedExecutor(context=ros_context)
     ex.add_node(sim)
     ex.add_node(probe)
@@ -233,7 +233,7 @@ def test_sim_commands_fuzzed(ros_context):
         one()
         k = sim.counters['steps']
         before = sim.counters['rejected_commands'] + sim.counters['stale_commands']
-        sent = _garbage(ex, probe, JointState, 'joint_commands', qos.COMMAND)
+        sent = _garbage(ex, probe, JointState, 'joint_commands', qos.STATE)
         # raw: each payload rejected, or stale (a stamp that parses but is not t_k); no step
         seen = sent if sim._wire.raw else 0
         assert spin_until(ex, lambda: sim.counters['rejected_commands']
@@ -262,7 +262,7 @@ def test_controller_inputs_fuzzed(ros_context):
     ctrl = ControllerNode(context=ros_context, parameter_overrides=[
         Parameter('n_links', value=n)])
     probe = Probe(ros_context)
-    cmds = probe.listen(JointState, 'joint_commands', qos.COMMAND)
+    cmds = probe.listen(JointState, 'joint_commands', qos.STATE)
     diags = probe.listen(DiagnosticArray, 'diagnostics', qos.STATE)
     state_pub = probe.publisher(JointState, 'model_state', qos.STATE)
     refs_pub = probe.publisher(JointTrajectory, 'joint_references', qos.STATE)

@@ -68,7 +68,7 @@ class ControllerNode(IntraProcessMixin, Node):
         self._latest_refs = None
         self._pending = None
         self._wire = wire.codec(self)
-        self._pub = self.create_publisher(JointState, 'joint_commands', qos.COMMAND)
+        self._pub = self.create_publisher(JointState, 'joint_commands', qos.STATE)
         self._pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', qos.STATE)
         self._last_diag = dict(self.counters)
         self._diag_timer = self.create_timer(

@@ -172,7 +172,7 @@ class MonitorNode(IntraProcessMixin, Node):
         try:
             # unique: a restarted monitor never writes over an earlier log (NAME_1.mcap, ...)
             self._writer = McapBagWriter(path, snake_ros_metadata=self._metadata(), unique=True)
-            self._recorder = TopicRecorder(self, self._writer, discover_period=0.1, depth=1000)
+            self._recorder = TopicRecorder(self, self._writer, discover_period=0.1)
         except Exception as exc:  # noqa: BLE001 - recording must not stop the monitor
             self.get_logger().error(f'record: cannot record to {path!r}: {exc}')
             self._recorder = None

@@ -43,7 +43,7 @@ class RecordNode(Node):
                                         chunk_size=values['chunk_size'])
         except BagError as exc:
             raise P.ParameterError(f'parameter record_path: {exc}') from None
-        self.recorder = TopicRecorder(self, self.writer, discover_period=1.0,
+        self.recorder = TopicRecorder(self, self.writer, discover_period=0.1,
                                       exclude=('*/record_node/path',))
         self.path = self.writer.path
         pub = self.create_publisher(String, 'record_node/path', qos.LATCHED)

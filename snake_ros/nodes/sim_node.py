@@ -99,7 +99,7 @@ class SimNode(IntraProcessMixin, Node):
         self._pub_twist = self.create_publisher(TwistStamped, 'cm_velocity', qos.STATE)
         self._pub_links = self.create_publisher(PoseArray, 'link_poses', qos.STATE)
         self._pub_diag = self.create_publisher(DiagnosticArray, 'diagnostics', qos.STATE)
-        self.create_subscription(JointState, 'joint_commands', self._on_command, qos.COMMAND,
+        self.create_subscription(JointState, 'joint_commands', self._on_command, qos.STATE,
                                  raw=self._wire.raw)
 
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)

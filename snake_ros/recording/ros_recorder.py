@@ -139,12 +139,13 @@ class TopicRecorder:
         Clock for ``stamp='clock'``, and for messages without a stamp before the
         first stamped one; default node clock.
     depth : int
-        Subscription keep-last depth.
+        Subscription keep-last depth: messages the recorder may fall behind by
+        (default 1000, the depth the snake_ros loop topics are published with).
 
     """
 
     def __init__(self, node, writer, topics=None, include=(), exclude=(), discover_period=1.0,
-                 stamp='header', clock=None, depth=100):
+                 stamp='header', clock=None, depth=1000):
         if stamp not in ('header', 'clock', 'receive'):
             raise ValueError(f'stamp must be header, clock or receive, not {stamp!r}')
         self.node = node
