@@ -22,6 +22,7 @@ Every process runs with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST.
 import argparse
 import json
 import os
+import struct
 import time
 
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
@@ -29,6 +30,7 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 import numpy as np  # noqa: E402
 import rclpy  # noqa: E402
 from rclpy.context import Context  # noqa: E402
+from rclpy.serialization import serialize_message  # noqa: E402
 from sensor_msgs.msg import JointState  # noqa: E402
 
 from snake_ros import qos  # noqa: E402
@@ -76,12 +78,12 @@ def lockstep_processes(duration, rate, executor, domain, output_rate=0.0, monito
 class _Endpoint:
     """One end of :func:`round_trip`: a context, a node publishing ``out`` and taking ``inp``."""
 
-    def __init__(self, domain, executor, name, out, inp, on_message):
+    def __init__(self, domain, executor, name, out, inp, on_message, raw=False):
         self.ctx = Context()
         rclpy.init(context=self.ctx, domain_id=domain)
         self.node = rclpy.create_node(name, context=self.ctx)
         self.pub = self.node.create_publisher(JointState, out, qos.STATE)
-        self.node.create_subscription(JointState, inp, on_message, qos.STATE)
+        self.node.create_subscription(JointState, inp, on_message, qos.STATE, raw=raw)
         self.ex = make_executor(executor, self.ctx)
         self.ex.add_node(self.node)
 
@@ -91,16 +93,24 @@ class _Endpoint:
         rclpy.shutdown(context=self.ctx)
 
 
-def _echo(domain, executor):
+def _frame_id(msg):
+    """header.frame_id of a JointState object, or of its CDR bytes."""
+    if isinstance(msg, bytes):
+        (n,) = struct.unpack_from('<I', msg, 12)
+        return msg[16:16 + n - 1].decode()
+    return msg.header.frame_id
+
+
+def _echo(domain, executor, raw=False):
     """The far end of :func:`round_trip`: answer every ping with the same message."""
     done = []
 
     def on_ping(msg):
         end.pub.publish(msg)
-        if msg.header.frame_id == 'stop':
+        if _frame_id(msg) == 'stop':
             done.append(True)
 
-    end = _Endpoint(domain, executor, 'bench_echo', 'pong', 'ping', on_ping)
+    end = _Endpoint(domain, executor, 'bench_echo', 'pong', 'ping', on_ping, raw)
     deadline = time.monotonic() + 120
     while not done and time.monotonic() < deadline:
         end.ex.spin_once(timeout_sec=0.1)
@@ -109,30 +119,36 @@ def _echo(domain, executor):
     end.close()
 
 
-def round_trip(domain, executor='events', count=3000):
+def round_trip(domain, executor='events', count=3000, raw=False):
     """
     Median wall time of one JointState round trip between two processes [ms].
 
     The floor of a lockstep period across processes: state to the controller and
-    its command back is one such round trip, before any computation.
+    its command back is one such round trip, before any computation. With ``raw``
+    both ends publish and take CDR bytes (as the nodes do without a bus, see
+    snake_ros.nodes.wire) instead of message objects.
     """
     import subprocess
     import sys
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
     echo = subprocess.Popen([sys.executable, os.path.abspath(__file__), '--echo', str(domain),
-                             '--echo-executor', executor], env=env)
+                             '--echo-executor', executor] + (['--echo-raw'] if raw else []),
+                            env=env)
     times = []
+    pings = []  # built before: the round trip is the middleware's alone
+    for i in range(count):
+        out = JointState(position=[0.1] * 22)
+        out.header.frame_id = 'stop' if i == count - 1 else str(i)
+        pings.append(serialize_message(out) if raw else out)
 
     def on_pong(msg):
-        if times and msg.header.frame_id != str(len(times) - 1):
+        if times and _frame_id(msg) != str(len(times) - 1):
             return  # an answer to a ping resent while waiting for the match
         times.append(time.perf_counter())
-        out = JointState(position=[0.1] * 22)
-        out.header.frame_id = 'stop' if len(times) >= count else str(len(times) - 1)
         if len(times) <= count:
-            pub.publish(out)
+            pub.publish(pings[len(times) - 1])
 
-    end = _Endpoint(domain, executor, 'bench_ping', 'ping', 'pong', on_pong)
+    end = _Endpoint(domain, executor, 'bench_ping', 'ping', 'pong', on_pong, raw)
     node, pub, ex = end.node, end.pub, end.ex
     try:
         deadline = time.monotonic() + 60
@@ -144,7 +160,8 @@ def round_trip(domain, executor='events', count=3000):
             pub.publish(JointState(position=[0.1] * 22))
             for _ in range(5):
                 ex.spin_once(timeout_sec=0.1)
-        while len(times) <= count and time.monotonic() < deadline + 60:
+        # until the stop ping is sent (its answer may be lost with the echo's exit)
+        while len(times) < count and time.monotonic() < deadline + 60:
             ex.spin_once(timeout_sec=0.1)
     finally:
         echo.wait(timeout=30)
@@ -188,11 +205,12 @@ def main():
     ap.add_argument('--skip-processes', action='store_true')
     ap.add_argument('--echo', type=int, default=None, help=argparse.SUPPRESS)
     ap.add_argument('--echo-executor', default='events', help=argparse.SUPPRESS)
+    ap.add_argument('--echo-raw', action='store_true', help=argparse.SUPPRESS)
     ap.add_argument('--repeat', type=int, default=1,
                     help='lockstep runs per figure (their median is reported)')
     args = ap.parse_args()
     if args.echo is not None:
-        return _echo(args.echo, args.echo_executor)
+        return _echo(args.echo, args.echo_executor, args.echo_raw)
     out = {}
 
     def measure(key, fn, *fn_args, **fn_kwargs):
@@ -202,7 +220,10 @@ def main():
             out[f'{key} runs'] = runs
     if not args.skip_processes:
         for ex in ('single', 'events'):
-            out[f'round trip between two processes, {ex} [ms]'] = round_trip(args.domain, ex)
+            for raw in (False, True):
+                how = 'serialised' if raw else 'message objects'
+                out[f'round trip between two processes, {ex}, {how} [ms]'] = round_trip(
+                    args.domain, ex, raw=raw)
         print(json.dumps(out), flush=True)
     for rate in (100, 1000):
         dur = args.duration if rate == 100 else args.duration / 4
