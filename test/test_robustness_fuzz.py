@@ -159,6 +159,16 @@ def test_gait_inputs_fuzzed(ros_context):
         one_pose()
         for t in GAIT_TOPICS:
             _garbage(ex, probe, Float64, t, qos.COMMAND)
+        # /clock and cm_pose garbage: rejected by the raw subscriptions (best-effort /clock,
+        # depth 1: some of a burst may be dropped before the node), nothing else changes
+        for msg_type, topic, profile in ((Clock, '/clock', qos.CLOCK_PUBLISHER),
+                                         (PoseStamped, 'cm_pose', qos.STATE)):
+            r0, h0 = gait.rejected, gait._heading
+            sent = _garbage(ex, probe, msg_type, topic, profile)
+            if gait._wire.raw:
+                assert spin_until(ex, lambda: gait.rejected > r0, 5.0), topic
+            spin_until(ex, lambda: False, 0.05)
+            assert r0 <= gait.rejected <= r0 + sent and gait._heading == h0, topic
         # still up: references for a tick, finite, right size; the count is on the topic
         clock.publish(convert.clock_msg(convert.sec_to_ns(1.0)))
         assert spin_until(ex, lambda: refs and convert.stamp_to_ns(refs[-1].header.stamp)
