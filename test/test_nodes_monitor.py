@@ -41,9 +41,19 @@ def test_non_finite_pose_rejected_and_average_kept(ros_context):
         assert spin_until(ex, lambda: mon.rejected_poses == 3)
         assert mon.average_velocity == 0.5
         assert mon.summary()['rejected_poses'] == 3
+        # payloads that are no PoseStamped: rmw drops them before an object subscription,
+        # the monitor's raw one (no intra-process bus) rejects and counts each
+        rejected = 3
+        for data in (b'\x00\x01\x00\x00\x01', b'\x00\x01\x00\x00' + b'\xff' * 40):
+            pub.publish(data)
+            rejected += 1 if mon._wire.raw else 0
+            assert spin_until(ex, lambda: mon.rejected_poses == rejected, 5.0)
+        spin_until(ex, lambda: False, 0.05)
+        assert mon.rejected_poses == rejected and mon.average_velocity == 0.5
         pub.publish(_pose(2.0, 0.6, 0.8))
         assert spin_until(ex, lambda: abs(mon.average_velocity - 0.5) < 1e-12
                           and mon.summary()['duration'] == 2.0)
+        assert mon.summary()['rejected_poses'] == rejected
     finally:
         destroy(ex, [mon, probe])
 
