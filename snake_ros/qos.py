@@ -7,10 +7,13 @@ Named QoS profiles of the snake_ros topics.
     ``cm_pose``, ``cm_velocity``, ``link_poses``, and the monitor's outputs.
     Reliable so that the lockstep handshake loses nothing; deep because a lockstep
     run does not wait for its other subscribers: a recorder process starved of
-    CPU falls behind, and a sample it has not acknowledged when the publisher's
-    history wraps is lost to it (with depth 10 a recorder beside four busy
-    processes lost states; 1000 is some 0.6 s of a lockstep run here, and cost
-    nothing measurable in its speed).
+    CPU falls behind, and what overflows its keep-last queue, or what it has not
+    acknowledged when the publisher's history wraps (a retransmission: a full
+    shared-memory port, or UDP from another host), is lost to it. Measured beside
+    four busy processes: a recorder subscribed 100 deep lost states with these
+    publishers at 10 (2 of 2 runs) and at 1000 (1 of 3); subscribed 1000 deep it
+    lost none with them at 10 (3 runs) or 1000 (6). 1000 is some 0.6 s of a
+    lockstep run here and cost nothing measurable in its speed.
 ``COMMAND``
     Reliable, keep last 10, volatile: the ``gait/*`` inputs.
 ``LATCHED``

@@ -253,15 +253,17 @@ def test_recorder_process_loses_nothing_under_cpu_load(ros_env, tmp_path):
     CPU hogs beside a lockstep run and a record_node process: every message recorded.
 
     The lockstep loop does not wait for a recorder; a recorder process starved of
-    CPU falls behind, and what it has not acknowledged when the publisher's
-    keep-last history wraps is lost (with depth 10 it lost states here).
+    CPU falls behind, and what overflows its keep-last queue is lost (subscribed
+    100 deep it lost states here).
     """
     from snake_ros.recording import BagReader
     path = str(tmp_path / 'loaded.mcap')
     duration = 8.0
     steps = int(round(duration * 100))
     common = dict(n_links=N)
-    hogs = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in range(HOGS)]
+    # busy for at most 300 s even if this test is killed before its finally
+    hog = 'import time\nend = time.monotonic() + 300\nwhile time.monotonic() < end: pass'
+    hogs = [subprocess.Popen([sys.executable, '-c', hog]) for _ in range(HOGS)]
     procs = []
     try:
         procs = [_start('record_node', ros_env, dict(record_path=path), tmp_path, module=True),
