@@ -37,126 +37,79 @@ from trajectory_msgs.msg import JointTrajectory
 
 from . import convert
 from .convert import ConversionError
-from ..recording.cdr import _ENCAPSULATION, _prefix, _string_block, _ZEROS, same_cdr
+from ..recording import cdr
 
 _NS = convert.NS
 _stamp = struct.Struct('<iI')
 _u32 = struct.Struct('<I')
 _pose = struct.Struct('<7d')
-_twist = struct.Struct('<6d')
 _BODY = 4  # the encapsulation header before the CDR body; alignment is relative to its end
 
 
-# --- encoding --------------------------------------------------------------------
+# --- encoding: snake_ros.recording.cdr's layouts, from the nodes' arrays ------------
 
-def _stamp_bytes(ns):
-    sec, nsec = divmod(int(ns), _NS)
-    return _stamp.pack(sec, nsec)
-
-
-def _doubles(parts, offset, values):
-    """Append sequence<double> ``values`` at body ``offset``; return the new offset."""
-    values = np.asarray(values, dtype='<f8')
-    n = values.size
-    pad = -offset % 4
-    if n:
-        pad8 = -(offset + pad + 4) % 8
-        parts.append(b''.join((_ZEROS[:pad], _u32.pack(n), _ZEROS[:pad8], values.tobytes())))
-        return offset + pad + 4 + pad8 + 8 * n
-    parts.append(_ZEROS[:pad] + _u32.pack(0))
-    return offset + pad + 4
-
-
-def _joint_state(ns, frame_id, names, position, velocity, effort):
-    block, offset = _prefix(frame_id, names)
-    parts = [_ENCAPSULATION, _stamp_bytes(ns), block]
-    offset = _doubles(parts, offset, position)
-    offset = _doubles(parts, offset, velocity)
-    _doubles(parts, offset, effort)
-    return b''.join(parts)
+def _sec_nsec(ns):
+    return divmod(int(ns), _NS)
 
 
 def clock(ns):
     """``rosgraph_msgs/Clock`` at ``ns`` [ns], serialised."""
-    return _ENCAPSULATION + _stamp_bytes(ns)
+    return cdr.encode_clock(*_sec_nsec(ns))
 
 
 def model_state(ns, x, model, n_links, frame_id='world'):
     """:func:`convert.model_state_msg`, serialised."""
     x = np.asarray(x, float)
     half = n_links + 2
-    return _joint_state(ns, frame_id, convert._state_names(model, n_links), x[:half], x[half:],
-                        ())
+    return cdr.encode_joint_state(*_sec_nsec(ns), frame_id, convert._state_names(model, n_links),
+                                  x[:half], x[half:], ())
 
 
 def joint_state(ns, phi, phidot, effort, n_joints=None):
     """:func:`convert.joint_state_msg`, serialised."""
-    return _joint_state(ns, '', convert._joint_names(len(phi) if n_joints is None else n_joints),
-                        phi, phidot, effort)
+    names = convert._joint_names(len(phi) if n_joints is None else n_joints)
+    return cdr.encode_joint_state(*_sec_nsec(ns), '', names, phi, phidot, effort)
 
 
 def command(ns, u):
     """:func:`convert.command_msg`, serialised."""
-    return _joint_state(ns, '', convert._joint_names(len(u)), (), (), u)
+    return cdr.encode_joint_state(*_sec_nsec(ns), '', convert._joint_names(len(u)), (), (), u)
 
 
 def references(ns, refs):
     """:func:`convert.references_msg`, serialised (one point, time_from_start 0)."""
     phi, phid, phidd = refs
-    block, offset = _prefix('', convert._joint_names(len(phi)))
-    pad = -offset % 4
-    parts = [_ENCAPSULATION, _stamp_bytes(ns), block, _ZEROS[:pad] + _u32.pack(1)]
-    offset += pad + 4
-    offset = _doubles(parts, offset, phi)
-    offset = _doubles(parts, offset, phid)
-    offset = _doubles(parts, offset, phidd)
-    offset = _doubles(parts, offset, ())
-    parts.append(_ZEROS[:-offset % 4] + _ZEROS)  # time_from_start 0 s 0 ns
-    return b''.join(parts)
-
-
-def _header(ns, frame_id):
-    """Return encapsulation, stamp and frame_id, and the body offset after them."""
-    block = _string_block(frame_id)
-    return _ENCAPSULATION + _stamp_bytes(ns) + block, 8 + len(block)
+    return cdr.encode_trajectory(*_sec_nsec(ns), '', convert._joint_names(len(phi)),
+                                 ((phi, phid, phidd, (), 0, 0),))
 
 
 def pose(ns, frame_id, x, y, yaw):
     """:func:`convert.pose_msg`, serialised."""
-    head, offset = _header(ns, frame_id)
     qx, qy, qz, qw = convert.yaw_to_quaternion(yaw)
-    return head + _ZEROS[:-offset % 8] + _pose.pack(x, y, 0.0, qx, qy, qz, qw)
+    return cdr.encode_pose_stamped(*_sec_nsec(ns), frame_id, (x, y, 0.0, qx, qy, qz, qw))
 
 
 def twist(ns, frame_id, vx, vy, wz):
     """:func:`convert.twist_msg`, serialised."""
-    head, offset = _header(ns, frame_id)
-    return head + _ZEROS[:-offset % 8] + _twist.pack(vx, vy, 0.0, 0.0, 0.0, wz)
+    return cdr.encode_twist_stamped(*_sec_nsec(ns), frame_id, (vx, vy, 0.0, 0.0, 0.0, wz))
 
 
 def pose_array(ns, frame_id, positions, yaws):
     """:func:`convert.pose_array_msg`, serialised."""
-    head, offset = _header(ns, frame_id)
     positions = np.asarray(positions, float)
     yaws = np.asarray(yaws, float)
-    n = len(yaws)
-    pad = -offset % 4
-    out = [head, _ZEROS[:pad], _u32.pack(n)]
-    offset += pad + 4
-    if n:
-        poses = np.zeros((n, 7))
-        poses[:, :2] = positions[:, :2]
-        poses[:, 5] = np.sin(0.5 * yaws)
-        poses[:, 6] = np.cos(0.5 * yaws)
-        out += [_ZEROS[:-offset % 8], poses.tobytes()]
-    return b''.join(out)
+    poses = np.zeros((len(yaws), 7))
+    poses[:, :2] = positions[:, :2]
+    poses[:, 5] = np.sin(0.5 * yaws)
+    poses[:, 6] = np.cos(0.5 * yaws)
+    return cdr.encode_pose_array(*_sec_nsec(ns), frame_id, poses.ravel())
 
 
 # --- decoding --------------------------------------------------------------------
 
 def _plain(data):
     """Return True for a little-endian plain CDR payload (else: deserialize_message)."""
-    return data[:4] == _ENCAPSULATION
+    return data[:4] == cdr._ENCAPSULATION
 
 
 def _ns(data):
@@ -233,16 +186,9 @@ def _decoder(parse, cls, fallback):
 
 
 def _stamp_ns(data):
-    """Header stamp [ns] of a serialised stamped message."""
+    """Stamp [ns] at the start of a serialised message: its header's, or a Clock's time."""
     if len(data) < _BODY + 8:
-        raise ConversionError('payload shorter than a header stamp')
-    return _ns(data)
-
-
-def _clock_ns(data):
-    """Sim time [ns] of a serialised ``rosgraph_msgs/Clock``."""
-    if len(data) < _BODY + 8:
-        raise ConversionError('Clock payload shorter than a stamp')
+        raise ConversionError('payload shorter than a stamp')
     return _ns(data)
 
 
@@ -292,7 +238,7 @@ def _pose_from(data):
 
 
 stamp_ns = _decoder(_stamp_ns, JointState, lambda msg: convert.stamp_to_ns(msg.header.stamp))
-clock_ns = _decoder(_clock_ns, Clock, lambda msg: convert.stamp_to_ns(msg.clock))
+clock_ns = _decoder(_stamp_ns, Clock, lambda msg: convert.stamp_to_ns(msg.clock))
 model_state_from = _decoder(_model_state_from, JointState, convert.model_state_from_msg)
 command_from = _decoder(_command_from, JointState, convert.command_from_msg)
 references_from = _decoder(_references_from, JointTrajectory, convert.references_from_msg)
@@ -386,7 +332,7 @@ def _check():
              convert.pose_array_msg(ns, '', np.empty((0, 2)), ())),
         ]
     for data, msg in pairs:
-        if not same_cdr(data, serialize_message(msg), msg):
+        if not cdr.same_cdr(data, serialize_message(msg), msg):
             return False
     for _, msg in pairs:
         ref = serialize_message(msg)

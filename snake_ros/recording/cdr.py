@@ -8,7 +8,10 @@ the recorder's subscriptions get the published message objects (the
 intra-process bus) and must serialise every one of them; :func:`serialize`
 writes the same bytes directly for the types published every control period
 (Clock, JointState, PoseStamped, TwistStamped, PoseArray, JointTrajectory) and
-calls ``serialize_message`` for every other type. Padding bytes are zero here;
+calls ``serialize_message`` for every other type. The same layouts from field
+values (``encode_clock``, ``encode_joint_state``, ``encode_trajectory``,
+``encode_pose_stamped``, ``encode_twist_stamped``, ``encode_pose_array``) are what
+the nodes publish on the middleware (:mod:`snake_ros.nodes.wire`). Padding bytes are zero here;
 Fast CDR leaves them uninitialised (they differ from call to call), and
 ``serialize_message`` returns a buffer of rmw's estimated size, which can end in
 a few bytes that are no part of the message: the two agree on every byte of the
@@ -28,6 +31,7 @@ import struct
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, Quaternion, Twist
 from geometry_msgs.msg import TwistStamped, Vector3
+import numpy as np
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -60,12 +64,12 @@ def _string_block(text):
 
 
 class _Buffer:
-    """Parts of a CDR payload and the offset of its end (after the encapsulation)."""
+    """Parts of a piece of CDR body and the body offset of its end (for alignment)."""
 
     __slots__ = ('parts', 'offset')
 
-    def __init__(self, encapsulated=True):
-        self.parts = [_ENCAPSULATION] if encapsulated else []
+    def __init__(self):
+        self.parts = []
         self.offset = 0
 
     def align(self, n):
@@ -88,7 +92,7 @@ class _Buffer:
         key = tuple(texts)
         block = _STRINGS.get(key)
         if block is None:
-            inner = _Buffer(encapsulated=False)
+            inner = _Buffer()
             inner.raw(_pack_u32(len(key)))
             for text in key:
                 inner.string(text)
@@ -98,17 +102,9 @@ class _Buffer:
             _STRINGS[key] = block
         self.raw(block)
 
-    def header(self, header):
-        stamp = header.stamp
-        self.raw(_pack_stamp(stamp.sec, stamp.nanosec))
-        self.string(header.frame_id)
-
-    def bytes(self):
-        return b''.join(self.parts)
-
 
 def _clock(msg):
-    return _ENCAPSULATION + _pack_stamp(msg.clock.sec, msg.clock.nanosec)
+    return encode_clock(msg.clock.sec, msg.clock.nanosec)
 
 
 _PREFIXES = {}
@@ -124,7 +120,7 @@ def _prefix(frame_id, names):
     key = (frame_id, names)
     hit = _PREFIXES.get(key)
     if hit is None:
-        buf = _Buffer(encapsulated=False)
+        buf = _Buffer()
         buf.offset = 8  # the stamp before it
         buf.string(frame_id)
         buf.strings(names)
@@ -135,36 +131,115 @@ def _prefix(frame_id, names):
     return hit
 
 
-def _add_doubles(parts, offset, values):
-    """Append a sequence<double> at ``offset`` to ``parts``; return the new offset."""
+def _add_doubles(parts, offset, values, count=None):
+    """
+    Append a sequence<double> at ``offset`` to ``parts``; return the new offset.
+
+    ``values``: array.array('d') (a message field) or anything numpy reads as
+    float64 (the nodes' arrays). ``count`` overrides the sequence length written
+    (a PoseArray counts poses of 7 doubles each).
+    """
     pad = -offset % 4
     if pad:
         parts.append(_ZEROS[:pad])
         offset += pad
     n = len(values)
-    parts.append(_pack_u32(n))
+    parts.append(_pack_u32(n if count is None else count))
     offset += 4
     if n:
         pad = -offset % 8
         if pad:
             parts.append(_ZEROS[:pad])
             offset += pad
-        if not isinstance(values, array.array) or values.typecode != 'd':
-            values = array.array('d', values)
-        parts.append(values.tobytes())
-        offset += 8 * n
+        if isinstance(values, array.array) and values.typecode == 'd':
+            data = values.tobytes()
+        else:
+            data = np.ascontiguousarray(values, dtype='<f8').tobytes()
+        parts.append(data)
+        offset += len(data)
     return offset
 
+
+def _header(sec, nanosec, frame_id):
+    """Parts of the encapsulation and a std_msgs/Header, and the body offset after them."""
+    block = _string_block(frame_id)
+    return [_ENCAPSULATION, _pack_stamp(sec, nanosec), block], 8 + len(block)
+
+
+# --- encoders from field values (also used by snake_ros.nodes.wire) ----------------
+
+def encode_clock(sec, nanosec):
+    """CDR of a ``rosgraph_msgs/Clock``."""
+    return _ENCAPSULATION + _pack_stamp(sec, nanosec)
+
+
+def encode_joint_state(sec, nanosec, frame_id, names, position, velocity, effort):
+    """CDR of a ``sensor_msgs/JointState`` (``names`` a tuple of str, the rest sequences)."""
+    block, offset = _prefix(frame_id, names)
+    parts = [_ENCAPSULATION, _pack_stamp(sec, nanosec), block]
+    offset = _add_doubles(parts, offset, position)
+    offset = _add_doubles(parts, offset, velocity)
+    _add_doubles(parts, offset, effort)
+    return b''.join(parts)
+
+
+def encode_trajectory(sec, nanosec, frame_id, names, points):
+    """
+    CDR of a ``trajectory_msgs/JointTrajectory``.
+
+    ``points``: a sequence of (positions, velocities, accelerations, effort,
+    time_from_start sec, nanosec), one per point.
+    """
+    block, offset = _prefix(frame_id, names)
+    parts = [_ENCAPSULATION, _pack_stamp(sec, nanosec), block]
+    pad = -offset % 4
+    if pad:
+        parts.append(_ZEROS[:pad])
+        offset += pad
+    parts.append(_pack_u32(len(points)))
+    offset += 4
+    for positions, velocities, accelerations, effort, d_sec, d_nanosec in points:
+        offset = _add_doubles(parts, offset, positions)
+        offset = _add_doubles(parts, offset, velocities)
+        offset = _add_doubles(parts, offset, accelerations)
+        offset = _add_doubles(parts, offset, effort)
+        pad = -offset % 4
+        if pad:
+            parts.append(_ZEROS[:pad])
+            offset += pad
+        parts.append(_pack_stamp(d_sec, d_nanosec))
+        offset += 8
+    return b''.join(parts)
+
+
+def encode_pose_stamped(sec, nanosec, frame_id, values):
+    """CDR of a ``geometry_msgs/PoseStamped``; ``values`` = (px, py, pz, qx, qy, qz, qw)."""
+    parts, offset = _header(sec, nanosec, frame_id)
+    parts += [_ZEROS[:-offset % 8], _pack_7d(*values)]
+    return b''.join(parts)
+
+
+def encode_twist_stamped(sec, nanosec, frame_id, values):
+    """CDR of a ``geometry_msgs/TwistStamped``; ``values`` = (linear xyz, angular xyz)."""
+    parts, offset = _header(sec, nanosec, frame_id)
+    parts += [_ZEROS[:-offset % 8], _pack_6d(*values)]
+    return b''.join(parts)
+
+
+def encode_pose_array(sec, nanosec, frame_id, values):
+    """CDR of a ``geometry_msgs/PoseArray``; ``values`` = 7 doubles per pose, flat."""
+    parts, offset = _header(sec, nanosec, frame_id)
+    _add_doubles(parts, offset, values, len(values) // 7)
+    return b''.join(parts)
+
+
+# --- encoders of message objects -----------------------------------------------------
 
 def _joint_state(msg):
     header = msg.header
     stamp = header.stamp
-    block, offset = _prefix(header.frame_id, tuple(msg.name))
-    parts = [_ENCAPSULATION, _pack_stamp(stamp.sec, stamp.nanosec), block]
-    offset = _add_doubles(parts, offset, msg.position)
-    offset = _add_doubles(parts, offset, msg.velocity)
-    _add_doubles(parts, offset, msg.effort)
-    return b''.join(parts)
+    return encode_joint_state(stamp.sec, stamp.nanosec, header.frame_id, tuple(msg.name),
+                              msg.position, msg.velocity, msg.effort)
 
 
 def _pose_values(pose):
@@ -173,62 +248,34 @@ def _pose_values(pose):
 
 
 def _pose_stamped(msg):
-    buf = _Buffer()
-    buf.header(msg.header)
-    buf.align(8)
-    buf.raw(_pack_7d(*_pose_values(msg.pose)))
-    return buf.bytes()
+    header = msg.header
+    return encode_pose_stamped(header.stamp.sec, header.stamp.nanosec, header.frame_id,
+                               _pose_values(msg.pose))
 
 
 def _twist_stamped(msg):
-    buf = _Buffer()
-    buf.header(msg.header)
-    buf.align(8)
+    header = msg.header
     lin, ang = msg.twist.linear, msg.twist.angular
-    buf.raw(_pack_6d(lin.x, lin.y, lin.z, ang.x, ang.y, ang.z))
-    return buf.bytes()
+    return encode_twist_stamped(header.stamp.sec, header.stamp.nanosec, header.frame_id,
+                                (lin.x, lin.y, lin.z, ang.x, ang.y, ang.z))
 
 
 def _pose_array(msg):
-    buf = _Buffer()
-    buf.header(msg.header)
-    poses = msg.poses
-    buf.align(4)
-    buf.raw(_pack_u32(len(poses)))
-    if poses:
-        buf.align(8)
-        values = []
-        for pose in poses:
-            values.extend(_pose_values(pose))
-        buf.raw(array.array('d', values).tobytes())
-    return buf.bytes()
+    header = msg.header
+    values = []
+    for pose in msg.poses:
+        values.extend(_pose_values(pose))
+    return encode_pose_array(header.stamp.sec, header.stamp.nanosec, header.frame_id,
+                             array.array('d', values))
 
 
 def _joint_trajectory(msg):
     header = msg.header
     stamp = header.stamp
-    block, offset = _prefix(header.frame_id, tuple(msg.joint_names))
-    parts = [_ENCAPSULATION, _pack_stamp(stamp.sec, stamp.nanosec), block]
-    points = msg.points
-    pad = -offset % 4
-    if pad:
-        parts.append(_ZEROS[:pad])
-        offset += pad
-    parts.append(_pack_u32(len(points)))
-    offset += 4
-    for point in points:
-        offset = _add_doubles(parts, offset, point.positions)
-        offset = _add_doubles(parts, offset, point.velocities)
-        offset = _add_doubles(parts, offset, point.accelerations)
-        offset = _add_doubles(parts, offset, point.effort)
-        pad = -offset % 4
-        if pad:
-            parts.append(_ZEROS[:pad])
-            offset += pad
-        d = point.time_from_start
-        parts.append(_pack_stamp(d.sec, d.nanosec))
-        offset += 8
-    return b''.join(parts)
+    return encode_trajectory(
+        stamp.sec, stamp.nanosec, header.frame_id, tuple(msg.joint_names),
+        [(p.positions, p.velocities, p.accelerations, p.effort, p.time_from_start.sec,
+          p.time_from_start.nanosec) for p in msg.points])
 
 
 def _samples():
