@@ -1,5 +1,6 @@
 """The intra-process bus: local delivery, middleware only for outside subscribers."""
 
+import pytest
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.serialization import deserialize_message, serialize_message
@@ -109,19 +110,48 @@ def test_latched_raw_typed_and_destroyed_subscriptions(ros_context):
         destroy(ex, [a, b])
 
 
+def test_serialised_publish_reaches_raw_as_is_and_objects_deserialised_once(ros_context):
+    bus, (a, b), ex, spin = setup(ros_context, 'a', 'b')
+    try:
+        pub = a.create_publisher(String, 'text', qos.STATE)
+        raw = []
+        b.create_subscription(String, 'text', raw.append, qos.STATE, raw=True)
+        assert not pub.objects_wanted()  # a recorder alone: bytes do for everyone
+        one, two = [], []
+        b.create_subscription(String, 'text', one.append, qos.STATE)
+        a.create_subscription(String, 'text', two.append, qos.STATE)
+        assert pub.objects_wanted()
+        data = serialize_message(String(data='hello'))
+        pub.publish(data)
+        pub.publish(bytearray(serialize_message(String(data='again'))))
+        spin.spin_once(0.0)
+        assert raw[0] is data and deserialize_message(raw[1], String).data == 'again'
+        assert [m.data for m in one] == ['hello', 'again']
+        assert one[0] is two[0]  # deserialised once per publish, shared like objects
+        pub.publish(b'\x00\x01\x00\x00\xff\xff\xff\x7f')  # a string longer than the payload
+        spin.spin_once(0.0)
+        assert len(raw) == 3 and len(one) == 2 and len(two) == 2
+        assert bus.type_mismatches == 2
+    finally:
+        destroy(ex, [a, b])
+
+
 def test_recording_through_the_bus_records_every_published_message(ros_context, tmp_path):
     """The four nodes on the bus, the monitor recording: the file holds all that was published."""
     import collections
 
     from snake_ros.bringup import create_nodes
     from snake_ros.recording import BagReader
+    from snake_ros.recording.reader import get_message_class
 
     bus = IntraProcessBus()
     published = collections.Counter()
+    serialised = collections.Counter()
     publish = bus.publish
 
     def counting(topic, msg):
         published[topic] += 1
+        serialised[topic] += isinstance(msg, bytes)
         return publish(topic, msg)
 
     bus.publish = counting
@@ -144,7 +174,20 @@ def test_recording_through_the_bus_records_every_published_message(ros_context, 
         destroy(ex, list(nodes.values()))
     with BagReader(path) as reader:
         recorded = reader.counts()
+        last = {}
+        for rec in reader.messages(topics=['/model_state', '/joint_states', '/link_poses']):
+            last[rec.topic] = deserialize_message(rec.data, get_message_class(rec.type))
     loop = ('/clock', '/model_state', '/joint_states', '/cm_pose', '/cm_velocity',
             '/link_poses', '/joint_references', '/joint_commands')
     assert published['/model_state'] == 101  # t = 0 .. 1 s at 100 Hz
     assert {t: recorded.get(t) for t in loop} == {t: published[t] for t in loop}
+    # the outputs only the recorder takes went as bytes, the loop's messages as objects
+    assert {t: serialised[t] for t in ('/joint_states', '/cm_velocity', '/link_poses')} == {
+        t: published[t] for t in ('/joint_states', '/cm_velocity', '/link_poses')}
+    assert serialised['/model_state'] == serialised['/joint_commands'] == 0
+    # and decode to the state they were made from (n_links 5: 4 joints, 5 links)
+    state, joints, links = last['/model_state'], last['/joint_states'], last['/link_poses']
+    assert joints.header.stamp == state.header.stamp == links.header.stamp
+    theta = list(state.position[:5])
+    assert list(joints.position) == pytest.approx([b - a for a, b in zip(theta, theta[1:])])
+    assert len(links.poses) == 5

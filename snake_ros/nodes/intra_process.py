@@ -12,7 +12,11 @@ then
 * hands each published message object to the bus, which queues it for every
   subscription of the process on the same resolved topic name and message
   type (a raw subscription gets the message serialised once per publish, by
-  :func:`snake_ros.recording.cdr.serialize`);
+  :func:`snake_ros.recording.cdr.serialize`); a message published serialised
+  (``bytes``) is queued as it is, and an object subscription gets it
+  deserialised once per publish (a publisher whose local subscriptions are all
+  raw, such as a recorder's, can so skip the message object:
+  :meth:`IntraProcessPublisher.objects_wanted`);
 * publishes it to the middleware as well only while the topic has
   subscribers outside the process (the middleware's count minus the local
   ones, re-read every 0.2 s of wall time), so ``ros2 topic echo``, Foxglove
@@ -41,6 +45,7 @@ import collections
 import time
 
 from rclpy.qos import DurabilityPolicy, QoSProfile
+from rclpy.serialization import deserialize_message
 
 from ..recording.cdr import serialize
 
@@ -61,18 +66,24 @@ class _LocalSubscription:
 
 
 class _Delivery:
-    """A queued message with its serialised form, computed once if a raw subscriber wants it."""
+    """A queued message: object and serialised form, each made once, when first wanted."""
 
     __slots__ = ('msg', 'data')
 
-    def __init__(self, msg):
+    def __init__(self, msg=None, data=None):
         self.msg = msg
-        self.data = None
+        self.data = data
 
     def bytes(self):
         if self.data is None:
             self.data = serialize(self.msg)
         return self.data
+
+    def message(self, msg_type):
+        """Return the message object, deserialised as ``msg_type`` if it was published as bytes."""
+        if self.msg is None:
+            self.msg = deserialize_message(self.data, msg_type)
+        return self.msg
 
 
 class IntraProcessBus:
@@ -94,7 +105,8 @@ class IntraProcessBus:
     ignored : int
         Middleware messages dropped because a local node publishes the topic.
     type_mismatches : int
-        Deliveries skipped because a subscription's type differs from the message's.
+        Deliveries skipped because a subscription's type differs from the message's (or
+        serialised bytes do not deserialise as its type).
 
     """
 
@@ -151,14 +163,22 @@ class IntraProcessBus:
         """Return the number of local subscriptions on ``topic``."""
         return len(self._subs.get(topic, ()))
 
+    def local_object_subscriptions(self, topic):
+        """Return the number of local subscriptions on ``topic`` that take message objects."""
+        return sum(1 for sub in self._subs.get(topic, ()) if not sub.raw)
+
     # traffic
     def publish(self, topic, msg):
-        """Queue ``msg`` for every local subscription on ``topic``; return their number."""
+        """
+        Queue ``msg`` for every local subscription on ``topic``; return their number.
+
+        ``msg`` is a message object, or its serialised form (``bytes``).
+        """
         subs = self._subs.get(topic)
         latched = self._latched.get(topic)
         if not subs and latched is None:
             return 0
-        delivery = _Delivery(msg)
+        delivery = _Delivery(data=msg) if isinstance(msg, bytes) else _Delivery(msg)
         if latched is not None:
             latched.append(delivery)
         for sub in subs or ():
@@ -190,11 +210,15 @@ class IntraProcessBus:
                 continue
             if sub.raw:
                 sub.callback(delivery.bytes())
-            elif type(delivery.msg) is sub.msg_type:
-                sub.callback(delivery.msg)
             else:
-                self.type_mismatches += 1
-                continue
+                try:
+                    msg = delivery.message(sub.msg_type)
+                except Exception:  # noqa: B902 - bytes that are not of the subscription's type
+                    msg = None
+                if type(msg) is not sub.msg_type:
+                    self.type_mismatches += 1
+                    continue
+                sub.callback(msg)
             done += 1
             if done & 15 == 0 and time.monotonic() > deadline:
                 break
@@ -276,11 +300,19 @@ class IntraProcessPublisher:
                               > self._bus.local_subscriptions(self._topic))
         return self._external
 
+    def objects_wanted(self):
+        """Return True if a local subscription takes message objects (else bytes do for all)."""
+        return self._bus.local_object_subscriptions(self._topic) > 0
+
     def publish(self, msg):
-        """Deliver ``msg`` to the local subscriptions, and to the middleware if it has others."""
-        if isinstance(msg, (bytes, bytearray, memoryview)):
-            self._pub.publish(msg)  # serialised: middleware only
-            return
+        """
+        Deliver ``msg`` to the local subscriptions, and to the middleware if it has others.
+
+        ``msg`` is a message object or its serialised form (``bytes``, ``bytearray`` or
+        ``memoryview``).
+        """
+        if isinstance(msg, (bytearray, memoryview)):
+            msg = bytes(msg)
         self._bus.publish(self._topic, msg)
         if self.has_external_subscribers():
             self._pub.publish(msg)

@@ -16,7 +16,8 @@ command is older than ``command_timeout`` in sim time.
 
 The outputs (joint_states, cm_pose, cm_velocity, link_poses) are built only when
 they have a subscriber (match counts re-read every ``OUTPUT_RECHECK`` s of wall
-time, at start and for the final state).
+time, at start and for the final state); on an intra-process bus an output whose
+local subscribers all take bytes (a recorder's) is published serialised.
 
 The node ignores ``use_sim_time``: it is the clock source; every stamp it
 publishes is sim time. Without an intra-process bus it publishes and takes the
@@ -114,6 +115,7 @@ class SimNode(IntraProcessMixin, Node):
         self._wall_first = None  # steady time of the first step [s]
         self._wall_end = None
         self._listeners = (True, True, True, True)
+        self._output_codecs = (self._wire,) * 4
         self._watchdog = self.create_timer(0.02, self._on_watchdog, clock=self._steady)
         self.get_logger().info(
             f'{self._model} model, N = {self._snake.n_links}, {self._snake.friction} friction, '
@@ -192,19 +194,20 @@ class SimNode(IntraProcessMixin, Node):
                                             kernels.mean_heading(x, n)))
         elif outputs and (joints or pose or twist or links):
             m = self._plant.measure(self._x)
+            forms = self._output_codecs
             if joints:
-                self._pub_joints.publish(out.joint_state(ns, m['phi'], m['phidot'],
-                                                         self._u_applied))
+                self._pub_joints.publish(forms[0].joint_state(ns, m['phi'], m['phidot'],
+                                                              self._u_applied))
             if pose:
-                self._pub_pose.publish(out.pose(ns, self._frame, m['cm'][0], m['cm'][1],
-                                                m['heading']))
+                self._pub_pose.publish(forms[1].pose(ns, self._frame, m['cm'][0], m['cm'][1],
+                                                     m['heading']))
             if twist:
-                self._pub_twist.publish(out.twist(
+                self._pub_twist.publish(forms[2].twist(
                     ns, self._frame, m['cm_velocity'][0], m['cm_velocity'][1], m['turn_rate']))
             if links:
                 yaws = m.get('theta', np.full(self._snake.n_links, m['heading']))
-                self._pub_links.publish(out.pose_array(ns, self._frame, m['link_positions'],
-                                                       yaws))
+                self._pub_links.publish(forms[3].pose_array(ns, self._frame,
+                                                            m['link_positions'], yaws))
         self._last_send = time.monotonic()
 
     def _listened(self, force=False):
@@ -218,9 +221,9 @@ class SimNode(IntraProcessMixin, Node):
         now = time.monotonic()
         if force or now - self._listened_at >= OUTPUT_RECHECK:
             self._listened_at = now
-            self._listeners = tuple(
-                pub.get_subscription_count() > 0
-                for pub in (self._pub_joints, self._pub_pose, self._pub_twist, self._pub_links))
+            pubs = (self._pub_joints, self._pub_pose, self._pub_twist, self._pub_links)
+            self._listeners = tuple(pub.get_subscription_count() > 0 for pub in pubs)
+            self._output_codecs = tuple(wire.codec_for(pub, self._wire) for pub in pubs)
         return self._listeners
 
     def _publish_diagnostics(self):

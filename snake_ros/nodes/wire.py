@@ -298,6 +298,21 @@ def codec(node):
     return Codec(raw=AVAILABLE and bus is None)
 
 
+def codec_for(publisher, default):
+    """
+    Return the :class:`Codec` for ``publisher``: serialised unless local subscribers want objects.
+
+    On an intra-process bus (an :class:`~snake_ros.nodes.intra_process.IntraProcessPublisher`)
+    a topic whose local subscriptions all take bytes (a recorder's) gets serialised messages
+    (the bus delivers them as they are, the middleware sends them as they are); otherwise
+    ``default``, the node's codec.
+    """
+    wanted = getattr(publisher, 'objects_wanted', None)
+    if AVAILABLE and wanted is not None and not wanted():
+        return SERIALISED
+    return default
+
+
 # --- the import-time check -------------------------------------------------------
 
 def _same(a, b):
@@ -357,3 +372,5 @@ try:
     AVAILABLE = _check()
 except Exception:  # noqa: B902 - unexpected generated code or rmw: keep message objects
     AVAILABLE = False
+
+SERIALISED = Codec(raw=True)

@@ -7,6 +7,9 @@ chunks are small (64 KiB by default) and, whatever the message rate, the open
 chunk is closed and the file flushed at least every ``flush_period`` seconds of
 wall time (checked on every write and by :meth:`McapBagWriter.flush_if_due`, which
 a recorder calls from a timer), so a SIGKILL loses at most about that much.
+``write`` collects up to ``PENDING`` (64) messages before it adds them to the open
+chunk in one go (2 us a message instead of 7 us here); like the open chunk they
+are in memory only until the next flush.
 At close the message indexes, summary and the final ``rosbag2`` metadata record
 are written. A ``snake_ros`` metadata record with what the caller passes
 (config text, package version, git revision, parameters) is written at open, so
@@ -43,6 +46,7 @@ COMPRESSION = {'zstd': CompressionType.ZSTD, 'lz4': CompressionType.LZ4,
 
 
 _MESSAGE_HEAD = struct.Struct('<BQHIQQ')  # opcode, record length, channel, sequence, 2 times
+PENDING = 64  # messages McapBagWriter.write collects before it adds them to the chunk
 
 
 class _LeanWriter(Writer):
@@ -84,23 +88,85 @@ class _LeanWriter(Writer):
         if buf.tell() > self._Writer__chunk_size:
             self._Writer__finalize_chunk()
 
+    def add_batch(self, records):
+        """
+        Add messages ``(channel_id, log_time, publish_time, data)`` in order.
+
+        The same bytes as one :meth:`add_serialized` call per message (a chunk is closed
+        after the message that takes it past the chunk size), at about a third of the
+        cost: one buffer write per chunk and no per-message method calls.
+        """
+        stats = self._Writer__statistics
+        counts = stats.channel_message_counts
+        limit = self._Writer__chunk_size
+        pack = _MESSAGE_HEAD.pack
+        opcode = Opcode.MESSAGE
+        k, n = 0, len(records)
+        while k < n:
+            chunk = self._Writer__chunk_builder
+            buf = chunk.record_writer._buffer
+            indices = chunk.message_indices
+            pos = buf.tell()
+            parts = []
+            first = k
+            lo = hi = records[k][1]
+            full = False
+            while k < n:
+                cid, log_time, publish_time, data = records[k]
+                k += 1
+                if log_time < lo:
+                    lo = log_time
+                elif log_time > hi:
+                    hi = log_time
+                index = indices.get(cid)
+                if not index:
+                    index = indices[cid] = MessageIndex(channel_id=cid, records=[])
+                index.records.append((log_time, pos))
+                counts[cid] += 1
+                parts.append(pack(opcode, 22 + len(data), cid, 0, log_time, publish_time))
+                parts.append(data)
+                pos += 31 + len(data)
+                if pos > limit:
+                    full = True
+                    break
+            if stats.message_count == 0 or lo < stats.message_start_time:
+                stats.message_start_time = lo
+            if hi > stats.message_end_time:
+                stats.message_end_time = hi
+            stats.message_count += k - first
+            if chunk.num_messages == 0 or lo < chunk.message_start_time:
+                chunk.message_start_time = lo
+            if hi > chunk.message_end_time:
+                chunk.message_end_time = hi
+            chunk.num_messages += k - first
+            buf.write(b''.join(parts))
+            if full:
+                self._Writer__finalize_chunk()
+
 
 def _lean_writer_agrees():
-    """Whether :meth:`_LeanWriter.add_serialized` and ``add_message`` write equal files."""
-    def write(lean):
+    """Whether :meth:`_LeanWriter.add_serialized`, ``add_batch`` and ``add_message`` agree."""
+    def write(how):
         out = io.BytesIO()
         w = _LeanWriter(out, chunk_size=300, compression=CompressionType.NONE)
         w.start(profile='ros2', library='check')
         sid = w.register_schema('a/msg/B', 'ros2msg', b'float64 x')
         ids = [w.register_channel(f'/t{k}', 'cdr', sid, {'k': str(k)}) for k in range(3)]
-        add = w.add_serialized if lean else w.add_message
-        for k, t in enumerate((50, 20, 70, 70, 10, 90, 30, 60, 40, 80) * 3):
-            add(ids[k % 3], t + k, b'\x00\x01\x00\x00' + bytes(range(k % 17)), 7 * k)
+        records = [(ids[k % 3], t + k, 7 * k, b'\x00\x01\x00\x00' + bytes(range(k % 17)))
+                   for k, t in enumerate((50, 20, 70, 70, 10, 90, 30, 60, 40, 80) * 3)]
+        if how == 'batch':
+            for k in range(0, len(records), 7):
+                w.add_batch(records[k:k + 7])
+        else:
+            add = w.add_serialized if how == 'lean' else w.add_message
+            for cid, log_time, publish_time, data in records:
+                add(cid, log_time, data, publish_time)
         w.finish()
         return out.getvalue()
 
     try:
-        return write(True) == write(False)
+        reference = write('plain')
+        return write('lean') == reference and write('batch') == reference
     except Exception:  # noqa: B902 - any difference in mcap's internals: the public path
         return False
 
@@ -231,9 +297,9 @@ class McapBagWriter:
         self._end = None
         self._count = 0
         self._last_flush = time.monotonic()
+        self._pending = []  # (channel id, log time, publish time, bytes) not yet in a chunk
         self._writer = _LeanWriter(self._fh, chunk_size=int(chunk_size),
                                    compression=COMPRESSION[compression])
-        self._add = self._writer.add_serialized if LEAN_WRITER else self._writer.add_message
         self._writer.start(profile='ros2', library=f'snake_ros {package_version()} '
                            '(python mcap writer)'.replace('  ', ' '))
         self._write_rosbag2_metadata()
@@ -315,13 +381,31 @@ class McapBagWriter:
                 info = self._topics[topic]
             except KeyError:
                 raise BagError(f'topic {topic} not added to {self.path}') from None
-            self._add(info.channel_id, int(log_time), bytes(data), int(publish_time))
+            pending = self._pending
+            pending.append((info.channel_id, int(log_time), int(publish_time), bytes(data)))
             info.count += 1
             self._count += 1
-            self._start = log_time if self._start is None else min(self._start, log_time)
-            self._end = log_time if self._end is None else max(self._end, log_time)
             if time.monotonic() - self._last_flush >= self.flush_period:
                 self._flush_locked()
+            elif len(pending) >= PENDING:
+                self._drain_locked()
+
+    def _drain_locked(self):
+        """Move the pending messages into the open chunk (closing full chunks)."""
+        pending = self._pending
+        if not pending:
+            return
+        self._pending = []
+        times = [record[1] for record in pending]
+        lo, hi = min(times), max(times)
+        self._start = lo if self._start is None else min(self._start, lo)
+        self._end = hi if self._end is None else max(self._end, hi)
+        if LEAN_WRITER:
+            self._writer.add_batch(pending)
+        else:
+            add = self._writer.add_message
+            for cid, log_time, publish_time, data in pending:
+                add(cid, log_time, data, publish_time)
 
     def flush_if_due(self):
         """
@@ -346,6 +430,7 @@ class McapBagWriter:
                 self._flush_locked()
 
     def _flush_locked(self):
+        self._drain_locked()
         # the plain mcap Writer has no public "close this chunk" call
         self._writer._Writer__finalize_chunk()  # noqa: SLF001
         self._fh.flush()
@@ -374,6 +459,7 @@ class McapBagWriter:
         """Write a metadata record (string keys and values)."""
         with self._lock:
             self._check_open()
+            self._drain_locked()
             self._writer.add_metadata(name, {str(k): str(v) for k, v in data.items()})
 
     def rosbag2_metadata_yaml(self):
@@ -413,6 +499,7 @@ class McapBagWriter:
                 return
             self._closed = True
             try:
+                self._drain_locked()
                 self._writer._Writer__finalize_chunk()  # noqa: SLF001
                 self._write_rosbag2_metadata()
                 self._writer.finish()
