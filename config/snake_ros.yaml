@@ -55,3 +55,4 @@
     # monitor_node
     coefficients_source: fit       # fit: c2/c1, c4/c3 fitted to the complex model at start | given: c1..c4 above
     record: false
+    record_writer: process         # process: a child process writes the MCAP file | inline: the monitor itself

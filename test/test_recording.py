@@ -294,12 +294,14 @@ def test_time_based_flush_makes_chunks_readable_without_summary(tmp_path):
 @pytest.mark.parametrize('compression', ['zstd', 'lz4', 'none'])
 def test_lean_message_path_writes_the_bytes_of_mcap_add_message(
         tmp_path, monkeypatch, compression):
-    """McapBagWriter's lean message path and mcap's add_message give byte-identical files.
+    """McapBagWriter's lean message path, mcap's add_message and the writer process agree.
 
     Three topics, out-of-order receive times, several chunks and a flush in the middle;
-    the metadata records hold no time stamp (and the file name is the same), so the two
-    files can be compared whole.
+    the metadata records hold no time stamp (and the file name is the same), so the
+    files can be compared whole: the in-process writer with and without the lean (batched)
+    path, and the BackgroundBagWriter, whose child process runs the lean path.
     """
+    from snake_ros.recording.writer_process import BackgroundBagWriter
     from rclpy.serialization import serialize_message
     from sensor_msgs.msg import JointState
     from std_msgs.msg import String
@@ -319,14 +321,13 @@ def test_lean_message_path_writes_the_bytes_of_mcap_add_message(
             messages.append(('/a' if k % 3 else '/c', serialize_message(String(data='x' * k)),
                              t, t))
 
-    def record(lean):
+    def record(lean, cls=McapBagWriter):
         monkeypatch.setattr(writer_module, 'LEAN_WRITER', lean)
         # the same file name: the rosbag2 metadata record holds it
-        os.makedirs(tmp_path / str(lean))
-        path = str(tmp_path / str(lean) / 'run.mcap')
+        os.makedirs(tmp_path / f'{lean}{cls.__name__}')
+        path = str(tmp_path / f'{lean}{cls.__name__}' / 'run.mcap')
         # no time-based flush: chunk boundaries from chunk_size and the one flush() only
-        with McapBagWriter(path, compression=compression, chunk_size=2000,
-                           flush_period=3600.0) as w:
+        with cls(path, compression=compression, chunk_size=2000, flush_period=3600.0) as w:
             w.add_topic('/a', 'std_msgs/msg/String')
             w.add_topic('/b', 'sensor_msgs/msg/JointState')
             w.add_topic('/c', 'std_msgs/msg/String')
@@ -339,7 +340,8 @@ def test_lean_message_path_writes_the_bytes_of_mcap_add_message(
 
     lean, plain = record(True), record(False)
     assert lean == plain
-    with BagReader(str(tmp_path / 'True' / 'run.mcap')) as reader:
+    assert record(True, BackgroundBagWriter) == plain
+    with BagReader(str(tmp_path / 'TrueMcapBagWriter' / 'run.mcap')) as reader:
         assert reader.counts() == {'/a': 100, '/b': 100, '/c': 100}
 
 

@@ -15,6 +15,7 @@ import os
 import signal
 import subprocess
 import sys
+import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
@@ -268,9 +269,17 @@ def test_recorder_process_loses_nothing_under_cpu_load(ros_env, tmp_path):
     try:
         procs = [_start('record_node', ros_env, dict(record_path=path), tmp_path, module=True),
                  _start('gait_node', ros_env, common, tmp_path),
-                 _start('controller_node', ros_env, common, tmp_path),
-                 _start('sim_node', ros_env, dict(common, start_subscribers=1,
-                                                  duration=duration), tmp_path)]
+                 _start('controller_node', ros_env, common, tmp_path)]
+        # the recorder subscribes to what it discovers; under this load discovery can take
+        # longer than the run (once no /joint_references at all): the gait's and the
+        # controller's topics first, then the simulator's (cm_pose gates its start)
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline and not all(
+                f'recording /{t} ' in _log(tmp_path, 'record_node')
+                for t in ('joint_references', 'joint_commands')):
+            time.sleep(0.1)
+        procs.append(_start('sim_node', ros_env, dict(common, start_subscribers=1,
+                                                      duration=duration), tmp_path))
         sim = procs[-1][1]
         assert sim.wait(timeout=240) == 0, _log(tmp_path, 'sim_node')
         codes = stop_processes(procs, grace=10.0)

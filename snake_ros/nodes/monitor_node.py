@@ -28,7 +28,10 @@ With ``record`` true the monitor owns a
 :class:`~snake_ros.recording.ros_recorder.TopicRecorder` writing every topic
 of its namespace to MCAP, with the run's configuration (the text of
 ``config_file`` and all of the monitor's parameters, the coefficients and
-their source) in the ``snake_ros`` metadata record.
+their source) in the ``snake_ros`` metadata record. With ``record_writer:
+process`` (default) the file is written by a child process
+(:class:`~snake_ros.recording.writer_process.BackgroundBagWriter`), with
+``inline`` in the monitor's callbacks.
 """
 
 from functools import lru_cache
@@ -64,7 +67,7 @@ class MonitorNode(IntraProcessMixin, Node):
     DESCRIPTION = 'Measured average velocity (30) and per-period velocities vs prediction (28).'
     PARAMETERS = P.SNAKE_PARAMS + ('model', 'kp', 'kd') + P.COEFF_PARAMS + (
         'coefficients_source', 'gait_change_periods', 'publish_period', 'record',
-        'record_path', 'config_file')
+        'record_path', 'record_writer', 'config_file')
     TOPICS = (
         ('sub', 'cm_pose', 'geometry_msgs/PoseStamped', 'CM and heading'),
         ('sub', 'gait/parameters', 'std_msgs/String', 'latched gait JSON'),
@@ -80,7 +83,8 @@ class MonitorNode(IntraProcessMixin, Node):
 
     def __init__(self, **kwargs):
         super().__init__(kwargs.pop('node_name', self.NODE_NAME), **kwargs)
-        P.declare(self, self.PARAMETERS, read_only=('record', 'record_path', 'config_file'))
+        P.declare(self, self.PARAMETERS, read_only=('record', 'record_path', 'record_writer',
+                                                    'config_file'))
         P.without_time_source(self)  # its times are the stamps of cm_pose (sim time)
         self._fit_report = None
         self._recorder = None
@@ -165,13 +169,16 @@ class MonitorNode(IntraProcessMixin, Node):
         try:
             from ..recording.ros_recorder import TopicRecorder
             from ..recording.writer import default_file_name, McapBagWriter
+            from ..recording.writer_process import BackgroundBagWriter
         except ImportError as exc:
             self.get_logger().warning(f'record: recorder not available ({exc}); not recording')
             return
         path = self._values['record_path'] or default_file_name()
+        cls = BackgroundBagWriter if self._values['record_writer'] == 'process' else \
+            McapBagWriter
         try:
             # unique: a restarted monitor never writes over an earlier log (NAME_1.mcap, ...)
-            self._writer = McapBagWriter(path, snake_ros_metadata=self._metadata(), unique=True)
+            self._writer = cls(path, snake_ros_metadata=self._metadata(), unique=True)
             self._recorder = TopicRecorder(self, self._writer, discover_period=0.1)
         except Exception as exc:  # noqa: BLE001 - recording must not stop the monitor
             self.get_logger().error(f'record: cannot record to {path!r}: {exc}')

@@ -135,6 +135,9 @@ SPECS = {
     'publish_period': Spec(0.1, 'monitor/average_velocity period in sim time [s]', 1e-3, BIG),
     'record': Spec(False, 'record topics with the TopicRecorder (MCAP)'),
     'record_path': Spec('', "MCAP file; '' = a timestamped name in the working directory"),
+    'record_writer': Spec('process', 'process: the MCAP writing runs in a child process fed '
+                          'through a pipe (overlaps the loop on another core); inline: in '
+                          "the node's callbacks", choices=('process', 'inline')),
     # record_node
     'flush_period': Spec(0.5, 'record_node: flush the MCAP file at least this often (wall) '
                          '[s]; a SIGKILL loses at most about this much', 0.01, 60.0),

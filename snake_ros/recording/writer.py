@@ -310,7 +310,8 @@ class McapBagWriter:
         self._fh.flush()
 
     # -- topics ------------------------------------------------------------------------
-    def add_topic(self, topic, type_name, qos_profiles=(), *, schema=None, hash_=None):
+    def add_topic(self, topic, type_name, qos_profiles=(), *, schema=None, hash_=None,
+                  qos_yaml=None):
         """
         Register a topic (schema + channel); idempotent for the same topic.
 
@@ -326,6 +327,8 @@ class McapBagWriter:
             Schema text; default built by :func:`schema_text`.
         hash_ : str, optional
             RIHS01 hash; default read by :func:`type_hash`.
+        qos_yaml : str, optional
+            The ``offered_qos_profiles`` text itself, instead of ``qos_profiles``.
 
         Returns
         -------
@@ -343,7 +346,8 @@ class McapBagWriter:
                 text = schema_text(type_name) if schema is None else schema
                 self._schemas[type_name] = self._writer.register_schema(
                     type_name, 'ros2msg', text.encode('utf-8'))
-            qos_yaml = qos_profiles_yaml(list(qos_profiles))
+            if qos_yaml is None:
+                qos_yaml = qos_profiles_yaml(list(qos_profiles))
             metadata = {'offered_qos_profiles': qos_yaml, 'topic_type_hash': hash_}
             cid = self._writer.register_channel(topic, 'cdr', self._schemas[type_name],
                                                 metadata)
