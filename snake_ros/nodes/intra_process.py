@@ -80,9 +80,12 @@ class _Delivery:
         return self.data
 
     def message(self, msg_type):
-        """Return the message object, deserialised as ``msg_type`` if it was published as bytes."""
+        """Return the message object, deserialised as ``msg_type`` (None if the bytes are not)."""
         if self.msg is None:
-            self.msg = deserialize_message(self.data, msg_type)
+            try:
+                self.msg = deserialize_message(self.data, msg_type)
+            except Exception:  # noqa: B902 - rmw's error for bytes of another type
+                return None
         return self.msg
 
 
@@ -211,10 +214,9 @@ class IntraProcessBus:
             if sub.raw:
                 sub.callback(delivery.bytes())
             else:
-                try:
+                msg = delivery.msg
+                if msg is None:  # published serialised
                     msg = delivery.message(sub.msg_type)
-                except Exception:  # noqa: B902 - bytes that are not of the subscription's type
-                    msg = None
                 if type(msg) is not sub.msg_type:
                     self.type_mismatches += 1
                     continue
