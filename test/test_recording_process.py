@@ -61,6 +61,45 @@ def parent(path):
     time.sleep(120.0)
 
 
+def streamer(path):
+    """Write a message every 5 ms (log time = now) until killed; print the child's pid."""
+    writer = BackgroundBagWriter(path, flush_period=1.0)
+    writer.add_topic('/a', 'std_msgs/msg/String')
+    print(writer._proc.pid, flush=True)
+    end = time.monotonic() + 120.0
+    k = 0
+    while time.monotonic() < end:
+        writer.write('/a', string_cdr(f'message {k}'), time.time_ns())
+        writer.flush_if_due()  # what a recorder's timer does
+        k += 1
+        time.sleep(0.005)
+
+
+def test_group_killed_every_message_older_than_the_flush_period_is_there(tmp_path):
+    """SIGKILL to parent and child at once (killpg): what is older than about 1 s survives."""
+    path = str(tmp_path / 'group_kill.mcap')
+    proc = subprocess.Popen([sys.executable, __file__, path, 'stream'], stdout=subprocess.PIPE,
+                            text=True, start_new_session=True)
+    try:
+        child = int(proc.stdout.readline())
+        time.sleep(2.5)
+        kill_ns = time.time_ns()
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait(timeout=10.0)
+        assert wait_gone(child, 30.0)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    with BagReader(path) as reader:
+        assert reader.recovered  # no summary: the child was killed too
+        log_times = [m.log_time for m in reader.messages(['/a'])]
+    got, _ = texts(path)
+    assert len(got) > 100 and got == [f'message {k}' for k in range(len(got))]  # no gap
+    lost = (kill_ns - max(log_times)) * 1e-9
+    print(f'group SIGKILL: {len(got)} messages recovered, newest {lost:.2f} s before the kill')
+    assert lost < 1.0 + 0.5, lost  # flush_period, and a margin for a loaded machine
+
+
 def test_parent_killed_the_child_finishes_the_file(tmp_path):
     path = str(tmp_path / 'orphan.mcap')
     proc = subprocess.Popen([sys.executable, __file__, path], stdout=subprocess.PIPE, text=True)
@@ -128,4 +167,4 @@ def test_taken_names_and_bad_arguments_are_reported(tmp_path):
 
 
 if __name__ == '__main__':
-    parent(sys.argv[1])
+    (streamer if sys.argv[2:] == ['stream'] else parent)(sys.argv[1])

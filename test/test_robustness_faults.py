@@ -255,7 +255,8 @@ def test_recorder_process_loses_nothing_under_cpu_load(ros_env, tmp_path):
 
     The lockstep loop does not wait for a recorder; a recorder process starved of
     CPU falls behind, and what overflows its keep-last queue is lost (subscribed
-    100 deep it lost states here).
+    100 deep it lost states here). The recorder is stopped once it has caught up
+    (it once lagged 33 ticks when the simulator ended).
     """
     from snake_ros.recording import BagReader
     path = str(tmp_path / 'loaded.mcap')
@@ -282,6 +283,19 @@ def test_recorder_process_loses_nothing_under_cpu_load(ros_env, tmp_path):
                                                       duration=duration), tmp_path))
         sim = procs[-1][1]
         assert sim.wait(timeout=240) == 0, _log(tmp_path, 'sim_node')
+
+        def caught_up():
+            # the starved recorder may lag the simulator: stopping it at once would drop
+            # what it has not taken yet (as any recorder stopped mid-stream); give it time
+            try:
+                with BagReader(path) as live:  # the flushed chunks of the live file
+                    return live.counts().get('/cm_pose', 0) >= steps + 1
+            except Exception:  # noqa: BLE001 - not readable yet
+                return False
+
+        deadline = time.monotonic() + 60.0
+        while time.monotonic() < deadline and not caught_up():
+            time.sleep(0.2)
         codes = stop_processes(procs, grace=10.0)
         assert codes['record_node'] in (0, -signal.SIGINT), _log(tmp_path, 'record_node')
     finally:

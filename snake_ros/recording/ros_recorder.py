@@ -168,7 +168,8 @@ class TopicRecorder:
         steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._discover_timer = node.create_timer(float(discover_period), self.discover,
                                                  clock=steady)
-        period = max(0.05, min(0.5, writer.flush_period / 2.0))
+        # a quarter: a BackgroundBagWriter sends its buffer to its child that often
+        period = max(0.05, min(0.5, writer.flush_period / 4.0))
         self._flush_timer = node.create_timer(period, self._flush, clock=steady)
 
     # -- discovery ----------------------------------------------------------------------

@@ -17,10 +17,11 @@ Guarantees, as for the McapBagWriter in process:
   rate of the node set);
 * the buffer goes to the child at least every ``flush_period / 4`` (checked on
   every write and by :meth:`BackgroundBagWriter.flush_if_due`, which a
-  recorder calls from a timer) and the child flushes the file at least every
-  ``flush_period``; if the parent dies (SIGKILL included) the child reads
-  end-of-file and finishes the file (summary, indexes), losing at most what
-  was not yet sent;
+  recorder calls from a timer, every ``flush_period / 4`` too) and the child
+  flushes the file at least every ``flush_period / 2``: if both are killed (a
+  SIGKILL to the process group) messages older than about ``flush_period``
+  are in the file; if only the parent dies the child reads end-of-file and
+  finishes the file (summary, indexes), losing at most what was not yet sent;
 * the child ignores SIGINT and SIGTERM (a Ctrl-C reaches the whole process
   group): it finishes when the parent closes the writer or ends, never before;
 * an error in the child (disk full, ...) ends it with the reason on its
@@ -96,7 +97,8 @@ class BackgroundBagWriter:
         _grow_pipe(self._fd)
         opened = self._request(b'O', dict(
             path=None if path is None else os.fspath(path), compression=compression,
-            chunk_size=int(chunk_size), flush_period=self.flush_period, unique=bool(unique),
+            chunk_size=int(chunk_size), flush_period=self.flush_period / 2.0,
+            unique=bool(unique),
             snake_ros_metadata={str(k): v if isinstance(v, str) else str(v)
                                 for k, v in (snake_ros_metadata or {}).items()},
             fsync=bool(fsync), ros_distro=ros_distro))
