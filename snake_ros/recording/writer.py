@@ -237,7 +237,55 @@ class _Topic:
         self.qos_yaml, self.hash, self.count = qos_yaml, hash_, 0
 
 
-class McapBagWriter:
+class BagWriterBase:
+    """
+    What the bag writers share: ``has_topic``, ``message_count``, ``closed``, ``with``.
+
+    A subclass sets ``path``, ``_topics`` (by topic name), ``_count`` and ``_closed``,
+    and provides ``close``.
+    """
+
+    def has_topic(self, topic):
+        """Whether the topic was added."""
+        return topic in self._topics
+
+    @property
+    def message_count(self):
+        """Messages written in total."""
+        return self._count
+
+    @property
+    def closed(self):
+        """Whether :meth:`close` was called or the writer failed (no more writes)."""
+        return self._closed
+
+    def _check_open(self):
+        if self._closed:
+            raise BagError(f'{self.path} is closed')
+
+    def _entry(self, topic, log_time, publish_time):
+        """Return ``(topic entry, log time, publish time)`` for a write; times default to now."""
+        self._check_open()
+        try:
+            entry = self._topics[topic]
+        except KeyError:
+            raise BagError(f'topic {topic} not added to {self.path}') from None
+        if log_time is None:
+            log_time = time.time_ns()
+        return entry, log_time, log_time if publish_time is None else publish_time
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+        return False
+
+    def __repr__(self):
+        return f'{type(self).__name__}({self.path!r}, messages={self._count})'
+
+
+class McapBagWriter(BagWriterBase):
     """
     Write a rosbag2-compatible MCAP file from serialized CDR messages.
 
@@ -354,10 +402,6 @@ class McapBagWriter:
             self._topics[topic] = _Topic(topic, type_name, cid, qos_yaml, hash_)
             return cid
 
-    def has_topic(self, topic):
-        """Whether the topic was added."""
-        return topic in self._topics
-
     # -- messages ----------------------------------------------------------------------
     def write(self, topic, data, log_time=None, publish_time=None):
         """
@@ -375,16 +419,8 @@ class McapBagWriter:
             Source or sim time stamp, ns; default ``log_time``.
 
         """
-        if log_time is None:
-            log_time = time.time_ns()
-        if publish_time is None:
-            publish_time = log_time
         with self._lock:
-            self._check_open()
-            try:
-                info = self._topics[topic]
-            except KeyError:
-                raise BagError(f'topic {topic} not added to {self.path}') from None
+            info, log_time, publish_time = self._entry(topic, log_time, publish_time)
             pending = self._pending
             pending.append((info.channel_id, int(log_time), int(publish_time), bytes(data)))
             info.count += 1
@@ -449,16 +485,6 @@ class McapBagWriter:
         with self._lock:
             return {name: t.count for name, t in self._topics.items()}
 
-    @property
-    def message_count(self):
-        """Messages written in total."""
-        return self._count
-
-    @property
-    def closed(self):
-        """Whether :meth:`close` was called."""
-        return self._closed
-
     def add_metadata(self, name, data):
         """Write a metadata record (string keys and values)."""
         with self._lock:
@@ -509,17 +535,3 @@ class McapBagWriter:
                 self._writer.finish()
             finally:
                 self._fh.close()
-
-    def _check_open(self):
-        if self._closed:
-            raise BagError(f'{self.path} is closed')
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-        return False
-
-    def __repr__(self):
-        return f'McapBagWriter({self.path!r}, messages={self._count})'

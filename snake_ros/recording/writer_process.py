@@ -45,6 +45,7 @@ import threading
 import time
 
 from .errors import BagError, BagExistsError
+from .writer import BagWriterBase
 
 _FRAME = struct.Struct('<cI')
 _MESSAGE = struct.Struct('<HqqI')
@@ -52,7 +53,7 @@ SEND_BYTES = 32 * 1024  # buffered bytes that make write() send to the child
 REPLY_TIMEOUT = 60.0  # s to wait for the child's answer to open and close
 
 
-class BackgroundBagWriter:
+class BackgroundBagWriter(BagWriterBase):
     """
     McapBagWriter's interface; the writing runs in a child process (see the module doc).
 
@@ -162,10 +163,6 @@ class BackgroundBagWriter:
             self._send(b'M', data)
         self._last_send = time.monotonic()
 
-    def _check_open(self):
-        if self._closed:
-            raise BagError(f'{self.path} is closed')
-
     # -- McapBagWriter's interface -----------------------------------------------------
     def add_topic(self, topic, type_name, qos_profiles=(), *, schema=None, hash_=None):
         """As :meth:`McapBagWriter.add_topic` (the schema, hash and QoS text made here)."""
@@ -186,22 +183,10 @@ class BackgroundBagWriter:
             self._topics[topic] = [index, 0]
             return index
 
-    def has_topic(self, topic):
-        """Whether the topic was added."""
-        return topic in self._topics
-
     def write(self, topic, data, log_time=None, publish_time=None):
         """As :meth:`McapBagWriter.write`: frame the message; send when enough is buffered."""
-        if log_time is None:
-            log_time = time.time_ns()
-        if publish_time is None:
-            publish_time = log_time
         with self._lock:
-            self._check_open()
-            try:
-                entry = self._topics[topic]
-            except KeyError:
-                raise BagError(f'topic {topic} not added to {self.path}') from None
+            entry, log_time, publish_time = self._entry(topic, log_time, publish_time)
             data = bytes(data)
             self._parts.append(_MESSAGE.pack(entry[0], log_time, publish_time, len(data)))
             self._parts.append(data)
@@ -245,16 +230,6 @@ class BackgroundBagWriter:
         with self._lock:
             return {name: entry[1] for name, entry in self._topics.items()}
 
-    @property
-    def message_count(self):
-        """Messages written in total."""
-        return self._count
-
-    @property
-    def closed(self):
-        """Whether :meth:`close` was called (or the child ended)."""
-        return self._closed
-
     def close(self):
         """Send what is buffered, have the child finish the file, wait for it. Idempotent."""
         with self._lock:
@@ -268,16 +243,6 @@ class BackgroundBagWriter:
                 self._end_child()
             if 'error' in reply:
                 raise BagError(f'{self.path}: {reply["error"]}')
-
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *exc):
-        self.close()
-        return False
-
-    def __repr__(self):
-        return f'BackgroundBagWriter({self.path!r}, messages={self._count})'
 
 
 def _grow_pipe(fd, size=1 << 20):
