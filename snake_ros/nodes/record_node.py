@@ -10,6 +10,10 @@ An existing file is never overwritten: a restart with the same ``record_path``
 writes ``NAME_1.mcap``, ``NAME_2.mcap``, ... beside it (the path in use is logged
 and published, latched, on ``record_node/path``). SIGINT/SIGTERM finish the file
 (summary, indexes). On exit one line gives the messages written per topic.
+``record_writer`` (default ``process``) has a child process write the file
+(:class:`~snake_ros.recording.writer_process.BackgroundBagWriter`; killed with
+the recorder's process group it still leaves every message older than about
+``flush_period``); ``inline`` writes it in the node's callbacks.
 """
 
 from rclpy.node import Node
@@ -25,7 +29,7 @@ class RecordNode(Node):
 
     NODE_NAME = 'record_node'
     DESCRIPTION = 'Record the topics of a namespace into a crash-tolerant MCAP file.'
-    PARAMETERS = ('record_path', 'flush_period', 'chunk_size')
+    PARAMETERS = ('record_path', 'flush_period', 'chunk_size', 'record_writer')
     TOPICS = (
         ('sub', '*', '(any)', 'every topic of the namespace with a publisher'),
         ('pub', 'record_node/path', 'std_msgs/String', 'the file being written (latched)'),
@@ -37,10 +41,12 @@ class RecordNode(Node):
         from ..recording.errors import BagError
         from ..recording.ros_recorder import TopicRecorder
         from ..recording.writer import McapBagWriter
+        from ..recording.writer_process import BackgroundBagWriter
+        cls = BackgroundBagWriter if values['record_writer'] == 'process' else McapBagWriter
         try:
-            self.writer = McapBagWriter(values['record_path'] or None, unique=True,
-                                        flush_period=values['flush_period'],
-                                        chunk_size=values['chunk_size'])
+            self.writer = cls(values['record_path'] or None, unique=True,
+                              flush_period=values['flush_period'],
+                              chunk_size=values['chunk_size'])
         except BagError as exc:
             raise P.ParameterError(f'parameter record_path: {exc}') from None
         self.recorder = TopicRecorder(self, self.writer, discover_period=0.1,
