@@ -3,9 +3,10 @@
 Usage: ``python benchmarks/bench_recording.py [--messages N] [--joints J] [--lockstep S]``.
 
 * Throughput of McapBagWriter with JointState-sized messages, zstd, lz4 and none.
-* The lockstep N = 10 run at 100 Hz for S seconds of sim time, with and without the
-  monitor recording every topic, in one process (EventsExecutor) and as four processes,
-  side by side: the ratio of the real-time factors.
+* The lockstep N = 10 run at 100 Hz for S seconds of sim time, without recording and
+  with the monitor recording every topic (writer process, the default, and inline), in
+  one process (EventsExecutor) and as four processes, side by side: the ratios of the
+  real-time factors.
 """
 
 import argparse
@@ -48,41 +49,56 @@ def run(compression, payloads, directory):
     return dt, os.path.getsize(path), time.perf_counter() - t1
 
 
-def _rtf_processes(duration, record, directory, domain):
+def _monitor_params(writer, path):
+    """Monitor parameters: no recording (``writer`` None) or recording with that writer."""
+    params = {'coefficients_source': 'given', 'record': writer is not None,
+              'record_path': path}
+    if writer is not None:
+        params['record_writer'] = writer
+    return params
+
+
+def _rtf_processes(duration, writer, directory, domain):
     """Real-time factor of the four console scripts in lockstep (bench_nodes' measurement)."""
     sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
     from bench_nodes import lockstep_processes
-    params = {'coefficients_source': 'given', 'record': record,
-              'record_path': os.path.join(directory, f'p{domain}.mcap')}
+    params = _monitor_params(writer, os.path.join(directory, f'p{domain}.mcap'))
     return lockstep_processes(duration, 100.0, 'events', domain, monitor_params=params)
 
 
 def lockstep_slowdown(duration, repeat=2):
-    """Lockstep real-time factors with and without recording; prints the ratios."""
+    """
+    Lockstep real-time factors without recording and with each writer; prints the ratios.
+
+    Writers: ``process`` (the default: a child process writes the file) and ``inline``
+    (the monitor's callbacks write it); the best of ``repeat`` interleaved runs each.
+    """
     from snake_ros.bringup import run_in_process
     from snake_ros.config import default_config_path
     os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
+    writers = (None, 'process', 'inline')
     with tempfile.TemporaryDirectory() as directory:
         rows = {}
         for mode in ('in-process', '4 processes'):
             best = {}
             for k in range(repeat):
-                for record in (False, True):
-                    domain = 60 + 2 * k + int(record)
+                for j, writer in enumerate(writers):
+                    domain = 60 + len(writers) * k + j
                     if mode == 'in-process':
-                        path = os.path.join(directory, f'i{k}{int(record)}.mcap')
+                        path = os.path.join(directory, f'i{k}{j}.mcap')
                         s = run_in_process(default_config_path(), duration, domain_id=domain,
-                                           timeout=600, node_params={'monitor_node': {
-                                               'coefficients_source': 'given',
-                                               'record': record, 'record_path': path}})
+                                           timeout=600, node_params={
+                                               'monitor_node': _monitor_params(writer, path)})
                         rtf = s['real_time_factor']
                     else:
-                        rtf = _rtf_processes(duration, record, directory, domain)
-                    best[record] = max(best.get(record, 0.0), rtf)
+                        rtf = _rtf_processes(duration, writer, directory, domain)
+                    best[writer] = max(best.get(writer, 0.0), rtf)
             rows[mode] = best
-            print(f'lockstep N = 10, 100 Hz, {mode}: real-time factor {best[False]:.2f}x '
-                  f'without recording, {best[True]:.2f}x recording: recording costs '
-                  f'{100 * (1 - best[True] / best[False]):.0f} % of the speed', flush=True)
+            costs = ', '.join(
+                f'{best[w]:.2f}x recording with the {w} writer (costs '
+                f'{100 * (1 - best[w] / best[None]):.0f} % of the speed)' for w in writers[1:])
+            print(f'lockstep N = 10, 100 Hz, {mode}: real-time factor {best[None]:.2f}x '
+                  f'without recording, {costs}', flush=True)
         return rows
 
 
