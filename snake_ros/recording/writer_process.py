@@ -82,7 +82,6 @@ class BackgroundBagWriter(BagWriterBase):
         self._size = 0
         self._count = 0
         self._closed = False
-        self._error = None
         self._last_send = time.monotonic()
         # the child imports this very snake_ros, wherever it was imported from
         root = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__))))
@@ -188,7 +187,8 @@ class BackgroundBagWriter(BagWriterBase):
         with self._lock:
             entry, log_time, publish_time = self._entry(topic, log_time, publish_time)
             data = bytes(data)
-            self._parts.append(_MESSAGE.pack(entry[0], log_time, publish_time, len(data)))
+            self._parts.append(_MESSAGE.pack(entry[0], int(log_time), int(publish_time),
+                                             len(data)))
             self._parts.append(data)
             entry[1] += 1
             self._count += 1
