@@ -186,3 +186,23 @@ def test_installed_code_is_imported(colcon_install):
                           timeout=RUN_TIMEOUT, stdin=subprocess.DEVNULL)
     assert proc.returncode == 0, proc.stderr
     assert Path(proc.stdout.strip()).is_relative_to(colcon_install), proc.stdout
+
+
+def test_installed_writer_process_runs_the_installed_code(colcon_install, tmp_path):
+    """The recorders' writer process, started from the install, runs the install's module."""
+    env = _run_env(colcon_install, os.environ)
+    path = tmp_path / 'installed.mcap'
+    code = ('import sys\n'
+            'from snake_ros.recording.writer_process import BackgroundBagWriter\n'
+            'from snake_ros.recording import BagReader\n'
+            'with BackgroundBagWriter(sys.argv[1]) as w:\n'
+            '    w.add_topic("/a", "std_msgs/msg/String")\n'
+            '    w.write("/a", bytes([0, 1, 0, 0, 2, 0, 0, 0, 120, 0, 0, 0]), 1, 1)\n'
+            'with BagReader(sys.argv[1]) as r:\n'
+            '    assert r.counts() == {"/a": 1}, r.counts()\n'
+            'print(w.child_module)\n')
+    proc = subprocess.run([sys.executable, '-c', code, str(path)], env=env, cwd=colcon_install,
+                          capture_output=True, text=True, timeout=RUN_TIMEOUT,
+                          stdin=subprocess.DEVNULL)
+    assert proc.returncode == 0, proc.stderr
+    assert Path(proc.stdout.strip()).is_relative_to(colcon_install), proc.stdout

@@ -107,6 +107,7 @@ class BackgroundBagWriter(BagWriterBase):
             cls = BagExistsError if opened.get('exists') else BagError
             raise cls(opened['error'])
         self.path = opened['path']
+        self.child_module = opened.get('module', '')  # the file the child runs (its snake_ros)
 
     # -- child process --------------------------------------------------------------
     def _send(self, kind, payload=b''):
@@ -320,7 +321,7 @@ def child_main():
                 except BagError as exc:
                     _reply(dict(error=str(exc)))
                     return 1
-                _reply(dict(path=writer.path))
+                _reply(dict(path=writer.path, module=os.path.abspath(__file__)))
             elif kind == b'T':
                 entry = json.loads(payload)
                 writer.add_topic(entry['topic'], entry['type'], qos_yaml=entry['qos_yaml'],
