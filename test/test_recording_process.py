@@ -135,6 +135,40 @@ def test_child_killed_the_parent_gets_a_bag_error(tmp_path):
     assert recovered and got == [f'message {k}' for k in range(10)]
 
 
+def test_recorder_logs_once_when_the_writer_process_dies(ros_context, tmp_path):
+    """A TopicRecorder whose writer process was killed says so once and keeps spinning."""
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from ros_helpers import spin_for, spin_until
+    from std_msgs.msg import String
+
+    from snake_ros.recording.ros_recorder import TopicRecorder
+
+    executor = SingleThreadedExecutor(context=ros_context)
+    node = Node('recorder', namespace='/died', context=ros_context)
+    executor.add_node(node)
+    writer = BackgroundBagWriter(str(tmp_path / 'died.mcap'), flush_period=0.2)
+    recorder = TopicRecorder(node, writer, discover_period=0.1)
+    try:
+        pub = node.create_publisher(String, 'text', 10)
+        assert spin_until(executor, lambda: '/died/text' in recorder.topics, 10.0)
+        assert spin_until(executor, lambda: pub.get_subscription_count() > 0, 10.0)
+        os.kill(writer._proc.pid, signal.SIGKILL)
+        writer._proc.wait(timeout=10.0)
+        for k in range(50):
+            pub.publish(String(data=f'after {k}'))
+            spin_for(executor, 0.02)
+        assert spin_until(executor, lambda: recorder.error is not None, 10.0)
+        assert 'recording process ended' in recorder.error
+        first = recorder.error
+        spin_for(executor, 0.3)  # more writes and timer flushes: no raise
+        assert recorder.error == first and writer.closed
+    finally:
+        recorder.close()
+        executor.remove_node(node)
+        node.destroy_node()
+
+
 def test_child_ignores_sigint_and_sigterm(tmp_path):
     path = str(tmp_path / 'group.mcap')
     with BackgroundBagWriter(path) as writer:

@@ -12,6 +12,7 @@ API (for the monitor node and others)
     ...spin the node (any executor; callbacks take one argument)...
     recorder.counts           # {topic: messages written}
     recorder.topics           # {topic: type} subscribed so far
+    recorder.error            # None, or why the writer failed (logged once as an error)
     recorder.close()          # destroy subscriptions/timers, then writer.close()
 
 * ``topics=None`` discovers, every ``discover_period`` s (and once at start), the
@@ -161,6 +162,7 @@ class TopicRecorder:
         self._types = {}
         self._warned = set()
         self._closed = False
+        self.error = None  # why writing failed, once it has
         self._log = node.get_logger()
         self.discover()
         # wall-clock timers: with use_sim_time the node clock stands still until the
@@ -254,15 +256,21 @@ class TopicRecorder:
                     pub = clock.now().nanoseconds
             try:
                 write(name, data, log_time, pub)
-            except BagError:
-                pass  # closed while a callback was pending
+            except BagError as exc:
+                self._write_failed(exc)
         return callback
+
+    def _write_failed(self, exc):
+        """Log once that the writer failed (a closed recorder's pending callbacks are quiet)."""
+        if not self._closed and self.error is None:
+            self.error = str(exc)
+            self._log.error(f'recording stopped, nothing more is written: {exc}')
 
     def _flush(self):
         try:
             self.writer.flush_if_due()
-        except BagError:
-            pass
+        except BagError as exc:
+            self._write_failed(exc)
 
     # -- state --------------------------------------------------------------------------
     @property
