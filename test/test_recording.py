@@ -345,6 +345,46 @@ def test_lean_message_path_writes_the_bytes_of_mcap_add_message(
         assert reader.counts() == {'/a': 100, '/b': 100, '/c': 100}
 
 
+class _FullDisk:
+    """A file object that takes ``room`` bytes, then fails as a full disk does."""
+
+    def __init__(self, stream, room):
+        self._stream, self._room = stream, room
+
+    def write(self, data):
+        if len(data) > self._room:
+            raise OSError(28, 'No space left on device')
+        self._room -= len(data)
+        return self._stream.write(data)
+
+    def __getattr__(self, name):
+        return getattr(self._stream, name)
+
+
+def test_disk_full_is_a_bag_error_and_the_flushed_part_stays_readable(tmp_path):
+    from rclpy.serialization import serialize_message
+    from std_msgs.msg import String
+
+    path = str(tmp_path / 'full.mcap')
+    writer = McapBagWriter(path, chunk_size=4096, flush_period=3600.0)
+    writer.add_topic('/a', 'std_msgs/msg/String')
+    data = serialize_message(String(data='x' * 100))
+    for k in range(100):
+        writer.write('/a', data, 1000 + k, 1000 + k)
+    writer.flush()
+    # what mcap's Writer writes to (the file object behind it) now takes 10 kB more
+    writer._writer._Writer__stream = _FullDisk(writer._fh, 10_000)
+    with pytest.raises(BagError, match='No space left on device'):
+        for k in range(100, 10_000):
+            writer.write('/a', data, 1000 + k, 1000 + k)
+    assert writer.closed
+    with pytest.raises(BagError, match='closed'):
+        writer.write('/a', data)
+    writer.close()  # idempotent after the failure
+    with BagReader(path) as reader:  # what was flushed before is there
+        assert reader.recovered and reader.counts()['/a'] >= 100
+
+
 def _spin_until(executor, cond, timeout):
     end = time.monotonic() + timeout
     while time.monotonic() < end:

@@ -440,12 +440,25 @@ class McapBagWriter(BagWriterBase):
         lo, hi = min(times), max(times)
         self._start = lo if self._start is None else min(self._start, lo)
         self._end = hi if self._end is None else max(self._end, hi)
-        if LEAN_WRITER:
-            self._writer.add_batch(pending)
-        else:
-            add = self._writer.add_message
-            for cid, log_time, publish_time, data in pending:
-                add(cid, log_time, data, publish_time)
+        try:
+            if LEAN_WRITER:
+                self._writer.add_batch(pending)
+            else:
+                add = self._writer.add_message
+                for cid, log_time, publish_time, data in pending:
+                    add(cid, log_time, data, publish_time)
+        except OSError as exc:  # a full chunk goes to the file
+            self._failed(exc)
+
+    def _failed(self, exc):
+        """Close after a file error (disk full, ...) and raise it as a BagError."""
+        self._closed = True
+        try:
+            self._fh.close()
+        except OSError:
+            pass
+        raise BagError(f'{self.path}: cannot write ({exc.strerror or exc}); the file keeps '
+                       'what was flushed before') from None
 
     def flush_if_due(self):
         """
@@ -471,11 +484,14 @@ class McapBagWriter(BagWriterBase):
 
     def _flush_locked(self):
         self._drain_locked()
-        # the plain mcap Writer has no public "close this chunk" call
-        self._writer._Writer__finalize_chunk()  # noqa: SLF001
-        self._fh.flush()
-        if self._fsync:
-            os.fsync(self._fh.fileno())
+        try:
+            # the plain mcap Writer has no public "close this chunk" call
+            self._writer._Writer__finalize_chunk()  # noqa: SLF001
+            self._fh.flush()
+            if self._fsync:
+                os.fsync(self._fh.fileno())
+        except OSError as exc:
+            self._failed(exc)
         self._last_flush = time.monotonic()
 
     # -- summary -----------------------------------------------------------------------
@@ -527,11 +543,18 @@ class McapBagWriter(BagWriterBase):
         with self._lock:
             if self._closed:
                 return
-            self._closed = True
             try:
                 self._drain_locked()
                 self._writer._Writer__finalize_chunk()  # noqa: SLF001
                 self._write_rosbag2_metadata()
                 self._writer.finish()
-            finally:
                 self._fh.close()
+            except OSError as exc:
+                self._failed(exc)
+            finally:
+                self._closed = True
+                if not self._fh.closed:  # an error of another kind
+                    try:
+                        self._fh.close()
+                    except OSError:
+                        pass
