@@ -8,8 +8,8 @@ chunk is closed and the file flushed at least every ``flush_period`` seconds of
 wall time (checked on every write and by :meth:`McapBagWriter.flush_if_due`, which
 a recorder calls from a timer), so a SIGKILL loses at most about that much.
 ``write`` collects up to ``PENDING`` (64) messages before it adds them to the open
-chunk in one go (2 us a message instead of 7 us here); like the open chunk they
-are in memory only until the next flush.
+chunk in one go (4.4 us a message with that included, instead of 7 us, here); like
+the open chunk they are in memory only until the next flush.
 At close the message indexes, summary and the final ``rosbag2`` metadata record
 are written. A ``snake_ros`` metadata record with what the caller passes
 (config text, package version, git revision, parameters) is written at open, so
