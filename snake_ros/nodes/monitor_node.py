@@ -168,17 +168,16 @@ class MonitorNode(IntraProcessMixin, Node):
         """Own a TopicRecorder (snake_ros.recording.ros_recorder) when it is available."""
         try:
             from ..recording.ros_recorder import TopicRecorder
-            from ..recording.writer import default_file_name, McapBagWriter
-            from ..recording.writer_process import BackgroundBagWriter
+            from ..recording.writer import default_file_name
+            from ..recording.writer_process import open_bag_writer
         except ImportError as exc:
             self.get_logger().warning(f'record: recorder not available ({exc}); not recording')
             return
         path = self._values['record_path'] or default_file_name()
-        cls = BackgroundBagWriter if self._values['record_writer'] == 'process' else \
-            McapBagWriter
         try:
             # unique: a restarted monitor never writes over an earlier log (NAME_1.mcap, ...)
-            self._writer = cls(path, snake_ros_metadata=self._metadata(), unique=True)
+            self._writer = open_bag_writer(self._values['record_writer'], path,
+                                           snake_ros_metadata=self._metadata(), unique=True)
             self._recorder = TopicRecorder(self, self._writer, discover_period=0.1)
         except Exception as exc:  # noqa: BLE001 - recording must not stop the monitor
             self.get_logger().error(f'record: cannot record to {path!r}: {exc}')

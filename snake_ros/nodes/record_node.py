@@ -40,13 +40,11 @@ class RecordNode(Node):
         values = P.declare(self, self.PARAMETERS, read_only=self.PARAMETERS)
         from ..recording.errors import BagError
         from ..recording.ros_recorder import TopicRecorder
-        from ..recording.writer import McapBagWriter
-        from ..recording.writer_process import BackgroundBagWriter
-        cls = BackgroundBagWriter if values['record_writer'] == 'process' else McapBagWriter
+        from ..recording.writer_process import open_bag_writer
         try:
-            self.writer = cls(values['record_path'] or None, unique=True,
-                              flush_period=values['flush_period'],
-                              chunk_size=values['chunk_size'])
+            self.writer = open_bag_writer(values['record_writer'], values['record_path'] or None,
+                                          unique=True, flush_period=values['flush_period'],
+                                          chunk_size=values['chunk_size'])
         except BagError as exc:
             raise P.ParameterError(f'parameter record_path: {exc}') from None
         self.recorder = TopicRecorder(self, self.writer, discover_period=0.1,

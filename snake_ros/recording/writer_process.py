@@ -246,6 +246,25 @@ class BackgroundBagWriter(BagWriterBase):
                 raise BagError(f'{self.path}: {reply["error"]}')
 
 
+def open_bag_writer(kind, path=None, **kwargs):
+    """
+    Open the writer a ``record_writer`` parameter names.
+
+    Parameters
+    ----------
+    kind : {'process', 'inline'}
+        ``process``: a :class:`BackgroundBagWriter` (a child process writes the file);
+        ``inline``: a :class:`~snake_ros.recording.writer.McapBagWriter` in this process.
+    path, **kwargs
+        As :class:`~snake_ros.recording.writer.McapBagWriter`.
+
+    """
+    from .writer import McapBagWriter
+    if kind not in ('process', 'inline'):
+        raise ValueError(f"record_writer must be 'process' or 'inline', not {kind!r}")
+    return (BackgroundBagWriter if kind == 'process' else McapBagWriter)(path, **kwargs)
+
+
 def _grow_pipe(fd, size=1 << 20):
     """Make the pipe hold ``size`` bytes (Linux), so the loop rarely waits for the child."""
     try:
