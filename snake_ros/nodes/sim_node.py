@@ -208,6 +208,7 @@ class SimNode(IntraProcessMixin, Node):
                 yaws = m.get('theta', np.full(self._snake.n_links, m['heading']))
                 self._pub_links.publish(forms[3].pose_array(ns, self._frame,
                                                             m['link_positions'], yaws))
+        self._publish_clock(self._k)
         self._last_send = time.monotonic()
 
     def _listened(self, force=False):
@@ -241,7 +242,6 @@ class SimNode(IntraProcessMixin, Node):
     # stepping
     def _start(self):
         self._started = True
-        self._publish_clock(0)
         self._listened(force=True)
         self._publish_state()
         if self._mode == 'lockstep':
@@ -257,14 +257,12 @@ class SimNode(IntraProcessMixin, Node):
         k = self._k
         if self._wall_first is None:
             self._wall_first = time.monotonic()
-        self._publish_clock(k + 1)
         try:
             x = self._plant.step(self._x, u, self._dt, t=self._t(k))
         except Diverged as exc:
             self.get_logger().error(f'diverged at t = {self._t(k):.6g} s: {exc}; '
                                     'integration stopped')
             self.diverged = True
-            self._publish_clock(k)
             self._publish_state(outputs=True)
             self._finish()
             return
@@ -368,7 +366,6 @@ class SimNode(IntraProcessMixin, Node):
             return
         if self._waiting and not self.finished and now - self._last_send >= self._resend:
             self.counters['resent_states'] += 1
-            self._publish_clock(self._k)
             self._publish_state(outputs=False)
             if now - self._wait_since > 1.0:
                 self.get_logger().warning(
