@@ -48,7 +48,8 @@
     max_offset: 0.5235987755982988     # [rad]
     k_theta: 0.5
     transition_time: 1.0   # blend gait changes over this sim time [s], 0 = switch at once
-    lookahead: true        # also publish the next tick's references (lockstep across processes)
+    lookahead: true        # also publish references ahead of the clock (lockstep across processes)
+    horizon: 20            # ticks of references published ahead in one message (heading mode: 1)
     # controller_node
     law: linearizing       # linearizing | simplified | pd
     torque_limit: 0.0      # [N m], 0 = none

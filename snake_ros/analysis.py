@@ -261,27 +261,50 @@ def _read_joints(msgs, notes):
 
 
 def _read_refs(msgs, notes):
-    stamps, rows = [], []
+    """
+    (stamps [ns], refs (K, 3, n)) of every reference point, in time order.
+
+    A message holds one point or several (the gait's horizon); point j is the
+    references of header stamp + its time_from_start. Where messages overlap (a
+    resent tick, the ticks ahead published again after a gait change) the
+    later message wins. A message starting earlier than the previous one by
+    more than that one's span plus 0.5 s starts a new run (a restarted
+    simulator): only the last run is analysed, as for the other topics.
+    """
+    runs = [{}]
     bad = 0
+    prev = None  # (first, last) point time of the previous message
     for m in msgs:
-        if len(m.points) != 1 or not len(m.points[0].positions):
+        t0 = _stamp(m.header)
+        rows = []
+        for pt in m.points:
+            pos, vel, acc = (list(v) for v in (pt.positions, pt.velocities, pt.accelerations))
+            n = len(pos)
+            if not n:
+                break
+            vel = vel if len(vel) == n else [math.nan] * n
+            acc = acc if len(acc) == n else [math.nan] * n
+            d = pt.time_from_start
+            rows.append((t0 + int(d.sec) * NS + int(d.nanosec), (pos, vel, acc)))
+        if not rows or len(rows) != len(m.points):
             bad += 1
             continue
-        pt = m.points[0]
-        pos, vel, acc = (list(v) for v in (pt.positions, pt.velocities, pt.accelerations))
-        n = len(pos)
-        vel = vel if len(vel) == n else [math.nan] * n
-        acc = acc if len(acc) == n else [math.nan] * n
-        stamps.append(_stamp(m.header))
-        rows.append((pos, vel, acc))
+        first, last = rows[0][0], max(t for t, _ in rows)
+        if prev is not None and first < prev[0] - (prev[1] - prev[0]) - NS // 2 and runs[-1]:
+            runs.append({})
+        prev = (first, last)
+        runs[-1].update(rows)
     if bad:
-        notes.append(f'joint_references: {bad} message(s) without exactly one point ignored')
-    idx = _monotone(stamps, 'joint_references', notes)
-    sizes = {len(rows[i][0]) for i in idx}
+        notes.append(f'joint_references: {bad} message(s) without points or with an empty '
+                     'point ignored')
+    if len(runs) > 1:
+        notes.append(f'joint_references: time went back {len(runs) - 1} time(s) (a restarted '
+                     'run); only the last run is analysed')
+    points = runs[-1]
+    sizes = {len(r[0]) for r in points.values()}
     n = max(sizes) if sizes else 0
-    idx = [i for i in idx if len(rows[i][0]) == n]
-    t = np.array([stamps[i] for i in idx], dtype=np.int64)
-    refs = np.array([rows[i] for i in idx], float).reshape(len(idx), 3, n)
+    t = np.array(sorted(k for k, r in points.items() if len(r[0]) == n), dtype=np.int64)
+    refs = np.array([points[k] for k in t.tolist()], float).reshape(len(t), 3, n)
     return t, refs
 
 

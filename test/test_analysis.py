@@ -100,8 +100,14 @@ def _messages(result, k, ns, gait):
 
 
 def write_log(path, result, namespace='', skip=(), config=True, gait_topic=True,
-              chunk_size=64 * 1024):
-    """Serialize ``result`` (a complex-model run_held RunResult) into an MCAP log."""
+              chunk_size=64 * 1024, ref_points=1):
+    """
+    Serialize ``result`` (a complex-model run_held RunResult) into an MCAP log.
+
+    ``ref_points`` H > 1: joint_references as the gait's horizon writes them, a
+    message of H points every H/2 ticks; the second half of each message is
+    wrong (doubled), as a stale look-ahead is, and the next message corrects it.
+    """
     from rclpy.serialization import serialize_message
     from std_msgs.msg import String
     gait = result.gait
@@ -126,8 +132,28 @@ def write_log(path, result, namespace='', skip=(), config=True, gait_topic=True,
         for k in range(len(result.t)):
             ns = int(round(result.t[k] * NS))
             for suffix, type_name, msg in _messages(result, k, ns, gait):
-                put(suffix, type_name, msg, ns)
+                if suffix != 'joint_references' or ref_points == 1:
+                    put(suffix, type_name, msg, ns)
+            if ref_points > 1 and k % (ref_points // 2) == 0:
+                put('joint_references', 'trajectory_msgs/msg/JointTrajectory',
+                    _ref_chunk(result, k, ref_points), ns)
     return path
+
+
+def _ref_chunk(result, k, count):
+    from builtin_interfaces.msg import Duration
+    from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
+    gait, n = result.gait, result.n
+    jt = JointTrajectory(joint_names=[f'joint_{i + 1}' for i in range(n - 1)])
+    jt.header.stamp = _stamp(int(round(result.t[k] * NS)))
+    for j in range(min(count, len(result.t) - k)):
+        ref = references(gait.omega * result.t[k + j], n, gait)
+        ref = [r * (2.0 if j >= count // 2 else 1.0) for r in ref]
+        d = int(round(result.t[k + j] * NS)) - int(round(result.t[k] * NS))
+        jt.points.append(JointTrajectoryPoint(
+            positions=ref[0].tolist(), velocities=ref[1].tolist(), accelerations=ref[2].tolist(),
+            time_from_start=Duration(sec=d // NS, nanosec=d % NS)))
+    return jt
 
 
 @pytest.fixture(scope='module')
@@ -170,6 +196,19 @@ def test_analysis_matches_the_run(run, log):
     assert pred['stable'] and pred['v_t'] == pytest.approx(expected.v_t)
     assert 'log config' in pred['coefficients_source']
     assert res['link_length']['value'] == pytest.approx(SNAKE.link_length)
+
+
+def test_references_of_several_points_a_message(run, log, tmp_path):
+    """The gait's horizon (overlapping messages of 8 points): as one point a message."""
+    path = write_log(str(tmp_path / 'chunks.mcap'), run, gait_topic=False, config=False,
+                     ref_points=8)
+    one, eight = analysis.load_log(log), analysis.load_log(path)
+    np.testing.assert_array_equal(eight.t_refs, one.t_refs)
+    np.testing.assert_array_equal(eight.refs, one.refs)
+    res = analysis.analyze_file(path)
+    assert res['tracking_error'] == analysis.analyze_file(log)['tracking_error']
+    assert res['gait']['source'] == 'identified from joint_references'
+    assert res['gait']['omega'] == pytest.approx(GAIT.omega, rel=1e-9)
 
 
 def test_explicit_after_and_json_is_strict(run, log):

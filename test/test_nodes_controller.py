@@ -75,3 +75,49 @@ def test_law_model_mismatch_rejected(ros_context):
         assert ctrl.get_parameter('law').value == 'linearizing'
     finally:
         ctrl.destroy_node()
+
+
+def test_each_point_of_a_references_message_answers_its_state(ros_context):
+    """A message of 5 points, 10 ms apart: every state of those times gets its own point."""
+    snake = SnakeParams(n_links=6)
+    ctrl = ControllerNode(context=ros_context, parameter_overrides=[
+        Parameter('n_links', value=6)])
+    probe = Probe(ros_context)
+    cmds = probe.listen(JointState, 'joint_commands', qos.STATE)
+    state_pub = probe.publisher(JointState, 'model_state', qos.STATE)
+    refs_pub = probe.publisher(type(convert.references_msg(0, ([0.0],) * 3)),
+                               'joint_references', qos.STATE)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(ctrl)
+    ex.add_node(probe)
+
+    def command_for(ns, x):
+        state_pub.publish(convert.model_state_msg(ns, x, 'complex', 6))
+        spin_until(ex, lambda: any(convert.stamp_to_ns(m.header.stamp) == ns for m in cmds),
+                   1.0)
+        got = [m for m in cmds if convert.stamp_to_ns(m.header.stamp) == ns]
+        return np.array(got[-1].effort) if got else None
+
+    try:
+        assert wait_matched(ex, state_pub) and wait_matched(ex, refs_pub)
+        assert spin_until(ex, lambda: probe.count_publishers('joint_commands') >= 1)
+        gait = GaitParams(alpha=0.4, phi0=0.02)
+        t0, step = 2_000_000_000, 10_000_000
+        times = [t0 + j * step for j in range(5)]
+        chunk = [references(gait.omega * t * 1e-9, 6, gait) for t in times]
+        refs_pub.publish(convert.references_msg(t0, tuple(np.array(r) for r in zip(*chunk)),
+                                                step))
+        spin_until(ex, lambda: False, 0.2)
+        for j in (3, 0, 4, 1):  # any order: each point is kept by its time
+            x = a_state(snake, seed=j)
+            want = compute_input('linearizing', x, chunk[j], snake)
+            np.testing.assert_allclose(command_for(times[j], x), want, rtol=0, atol=1e-12)
+        x = a_state(snake)
+        assert command_for(t0 + step // 2, x) is None  # no point of that time: no answer
+        # without match_stamps: the newest message's first point before it, last after it
+        assert ctrl.set_parameters([Parameter('match_stamps', value=False)])[0].successful
+        for ns, j in ((t0 - step, 0), (t0 + 7 * step, 4), (t0 + 2 * step, 2)):
+            want = compute_input('linearizing', x, chunk[j], snake)
+            np.testing.assert_allclose(command_for(ns, x), want, rtol=0, atol=1e-12)
+    finally:
+        destroy(ex, [ctrl, probe])

@@ -154,8 +154,27 @@ def test_choose_falls_back_when_the_fast_builder_differs():
 
 def test_references_roundtrip():
     refs = (np.array([0.1, 0.2]), np.array([1.0, 2.0]), np.array([-1.0, -2.0]))
-    ns, back = convert.references_from_msg(convert.references_msg(3, refs))
-    assert ns == 3 and all(np.array_equal(a, b) for a, b in zip(refs, back))
+    stamps, back = convert.references_from_msg(convert.references_msg(3, refs))
+    assert stamps == (3,) and all(np.array_equal([a], b) for a, b in zip(refs, back))
+    # several points: point j holds the references of stamp + j * step
+    chunk = tuple(np.outer([1.0, 2.0, 3.0], r) for r in refs)
+    msg = convert.references_msg(1_999_999_999, chunk, 700_000_000)
+    assert [(p.time_from_start.sec, p.time_from_start.nanosec) for p in msg.points] == [
+        (0, 0), (0, 700_000_000), (1, 400_000_000)]
+    stamps, back = convert.references_from_msg(msg)
+    assert stamps == (1_999_999_999, 2_699_999_999, 3_399_999_999)
+    assert all(np.array_equal(a, b) for a, b in zip(chunk, back))
+
+
+@pytest.mark.parametrize('offsets, reason', [
+    ([(0, 0), (0, 0)], 'rise'), ([(0, 5), (0, 4)], 'rise'), ([(-1, 0)], 'negative')])
+def test_references_times_must_rise(offsets, reason):
+    refs = tuple(np.ones((len(offsets), 2)) for _ in range(3))
+    msg = convert.references_msg(0, refs)
+    for pt, (sec, nanosec) in zip(msg.points, offsets):
+        pt.time_from_start.sec, pt.time_from_start.nanosec = sec, nanosec
+    with pytest.raises(convert.ConversionError, match=reason):
+        convert.references_from_msg(msg)
 
 
 @pytest.mark.parametrize('name', ['sim_node', 'gait_node', 'controller_node', 'monitor_node'])

@@ -53,8 +53,11 @@ def tick(ex, clock, refs, t):
 
 
 def check(msg, psi, **gait):
-    pt = msg.points[0]
     assert msg.joint_names == [f'joint_{i + 1}' for i in range(N - 1)]
+    check_point(msg.points[0], psi, **gait)
+
+
+def check_point(pt, psi, **gait):
     for i in range(N - 1):
         e = expected(psi, i, **gait)
         assert abs(pt.positions[i] - e[0]) < 1e-12
@@ -93,6 +96,46 @@ def test_lookahead_publishes_the_next_tick_once(ros_context):
         assert stamps_after(0.05, len(refs)) == [6 * ms]  # published ahead at 0.04 already
         for msg in refs:
             check(msg, OMEGA * convert.stamp_to_ns(msg.header.stamp) * 1e-9)
+    finally:
+        destroy(ex, [gait, probe])
+
+
+def points_of(msg):
+    """(sim time [ns], point) of every point of a references message."""
+    t0 = convert.stamp_to_ns(msg.header.stamp)
+    return [(t0 + p.time_from_start.sec * convert.NS + p.time_from_start.nanosec, p)
+            for p in msg.points]
+
+
+def test_horizon_publishes_ticks_ahead_in_one_message(ros_context):
+    """
+    horizon 5: once ticks are regular, 5 ticks a message, the next when < 2.5 are left.
+
+    A resent tick is answered again; a gait change publishes the ticks already
+    sent ahead again, with the new gait.
+    """
+    gait, probe, refs, gparams, clock, ex = setup(ros_context, lookahead=True, horizon=5)
+    try:
+        def ticks_after(k):
+            n0 = len(refs)
+            clock.publish(convert.clock_msg(k * ms))
+            spin_until(ex, lambda: False, 0.3)  # let every answer arrive
+            return [[t // ms for t, _ in points_of(m)] for m in refs[n0:]]
+
+        ms = 10_000_000
+        got = [ticks_after(k) for k in range(10)]
+        assert got == [[[0]], [[1]], [[2, 3, 4, 5, 6]], [], [[7, 8, 9, 10, 11]], [], [], [], [],
+                       [[12, 13, 14, 15, 16]]]
+        assert ticks_after(9) == [[9, 10, 11, 12, 13, 14, 15, 16]]  # a resent tick: all again
+        for msg in refs:
+            for t, pt in points_of(msg):
+                check_point(pt, OMEGA * t * 1e-9)
+        n0 = len(refs)
+        assert gait.set_parameters([Parameter('amplitude', value=0.25)])[0].successful
+        assert spin_until(ex, lambda: len(refs) > n0, 5.0)
+        assert [t // ms for t, _ in points_of(refs[n0])] == list(range(10, 17))
+        for t, pt in points_of(refs[n0]):
+            check_point(pt, OMEGA * t * 1e-9, alpha=0.25)
     finally:
         destroy(ex, [gait, probe])
 

@@ -2,7 +2,7 @@
 
 import struct
 
-from builtin_interfaces.msg import Time
+from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, Quaternion, TwistStamped
 from hypothesis import given, settings
 from hypothesis import strategies as st
@@ -26,8 +26,10 @@ texts = st.text(st.characters(blacklist_characters='\x00', blacklist_categories=
 doubles = st.lists(anyfloat, max_size=14)
 stamps = st.builds(Time, sec=st.integers(0, 2**31 - 1), nanosec=st.integers(0, 999_999_999))
 headers = st.builds(Header, stamp=stamps, frame_id=texts)
+durations = st.builds(Duration, sec=st.integers(-2, 3),  # rising, repeated and negative
+                      nanosec=st.sampled_from([0, 1, 10_000_000, 999_999_999]))
 points = st.builds(JointTrajectoryPoint, positions=doubles, velocities=doubles,
-                   accelerations=doubles, effort=doubles)
+                   accelerations=doubles, effort=doubles, time_from_start=durations)
 states = st.builds(JointState, header=headers, name=st.lists(texts, max_size=12),
                    position=doubles, velocity=doubles, effort=doubles)
 trajectories = st.builds(JointTrajectory, header=headers, joint_names=st.lists(texts, max_size=6),
@@ -96,7 +98,11 @@ def test_decoders_on_valid_loop_messages():
     assert same(wire.command_from(wire.command(ns, u), 3), (ns, u))
     refs = (x[:9], x[9:18], -x[:9])
     got = wire.references_from(wire.references(ns, refs))
-    assert got[0] == ns and all(np.array_equal(a, b) for a, b in zip(got[1], refs))
+    assert got[0] == (ns,) and all(np.array_equal(a, [b]) for a, b in zip(got[1], refs))
+    chunk = tuple(np.outer(np.arange(1.0, 6.0), r) for r in refs)  # 5 points, 10 ms apart
+    stamps, back = wire.references_from(wire.references(ns, chunk, 10_000_000))
+    assert stamps == tuple(ns + j * 10_000_000 for j in range(5))
+    assert all(np.array_equal(a, b) for a, b in zip(back, chunk))
     t, px, py, q = wire.pose_from(wire.pose(ns, 'world', 1.25, -0.5, 0.75))
     assert (t, px, py) == (ns, 1.25, -0.5)
     assert convert.yaw_of(*q) == pytest.approx(0.75, abs=1e-15)

@@ -2,15 +2,19 @@
 controller_node: joint control law from ``model_state`` and ``joint_references``.
 
 For each state stamped t it waits (with ``match_stamps``) for the references
-stamped t, computes the input with :class:`snake_ros.core.control.Law`
-(law ``linearizing`` (12) + partial feedback linearisation, ``simplified``
-(12) + (8), or model-free ``pd``) using its OWN model parameters (the same YAML
-keys as the simulator's; a separate node section may change them), and
-publishes ``joint_commands`` stamped t. A resent state is answered again, with
-the same command. The node needs no clock: it sets ``use_sim_time`` false (its
-diagnostics carry the stamp of the last state, which is sim time). Without an
-intra-process bus it takes and publishes these messages serialised
-(:mod:`snake_ros.nodes.wire`).
+of t: a ``joint_references`` message holds one point or several (the gait's
+``horizon``), point j for the sim time header stamp + its time_from_start, and
+the last 4096 points are kept by their time. Without ``match_stamps`` it uses
+the point of t if it has one, else the newest message's point for t (its first
+point before that message, its last after it). It computes the input with
+:class:`snake_ros.core.control.Law` (law ``linearizing`` (12) + partial feedback
+linearisation, ``simplified`` (12) + (8), or model-free ``pd``) using its OWN
+model parameters (the same YAML keys as the simulator's; a separate node
+section may change them), and publishes ``joint_commands`` stamped t. A
+resent state is answered again, with the same command. The node needs no
+clock: it sets ``use_sim_time`` false (its diagnostics carry the stamp of the
+last state, which is sim time). Without an intra-process bus it takes and
+publishes these messages serialised (:mod:`snake_ros.nodes.wire`).
 
 Invalid inputs (wrong sizes, NaN, inf, empty messages) are rejected with a
 throttled warning and counted; the last good references stay in use. The
@@ -18,6 +22,7 @@ counters (commands, rejected_states, rejected_references, failed) go to
 ``diagnostics`` once a second (wall) and in one log line at exit.
 """
 
+import bisect
 import collections
 import math
 
@@ -37,6 +42,7 @@ from .. import qos
 from ..core.control import Law
 from ..core.kernels import all_finite
 
+REFS_KEPT = 4096  # reference points kept by stamp (40 s at 100 Hz)
 LAW_MODELS = {'linearizing': ('complex',), 'simplified': ('simplified',),
               'pd': ('complex', 'simplified')}
 
@@ -50,7 +56,8 @@ class ControllerNode(IntraProcessMixin, Node):
         'model', 'law', 'kp', 'kd', 'pd_kp', 'pd_kd', 'pd_kff', 'torque_limit', 'match_stamps')
     TOPICS = (
         ('sub', 'model_state', 'sensor_msgs/JointState', 'full plant state x(t)'),
-        ('sub', 'joint_references', 'trajectory_msgs/JointTrajectory', 'references at t'),
+        ('sub', 'joint_references', 'trajectory_msgs/JointTrajectory',
+         'references: point j at t = stamp + time_from_start'),
         ('pub', 'joint_commands', 'sensor_msgs/JointState',
          'effort = torques [N m] (forces [N]), stamp = the answered state'),
         ('pub', 'diagnostics', 'diagnostic_msgs/DiagnosticArray',
@@ -146,25 +153,31 @@ class ControllerNode(IntraProcessMixin, Node):
 
     def _on_refs(self, msg):
         try:
-            ns, refs = self._wire.references_from(msg)
-            if refs[0].size != self._snake.n_links - 1:
-                raise convert.ConversionError(f'{refs[0].size} references, expected '
+            stamps, (phi, phid, phidd) = self._wire.references_from(msg)
+            if phi.shape[1] != self._snake.n_links - 1:
+                raise convert.ConversionError(f'{phi.shape[1]} references, expected '
                                               f'{self._snake.n_links - 1}')
         except convert.ConversionError as exc:
             self.counters['rejected_references'] += 1
             self.get_logger().warning(f'rejected references: {exc}', throttle_duration_sec=2.0)
             return
-        self._refs[ns] = refs
-        while len(self._refs) > 64:
-            self._refs.popitem(last=False)
-        self._latest_refs = refs
+        refs = self._refs
+        points = [(p, v, a) for p, v, a in zip(phi, phid, phidd)]
+        refs.update(zip(stamps, points))
+        while len(refs) > REFS_KEPT:
+            refs.popitem(last=False)
+        self._latest_refs = (stamps, points)
         self._try_compute()
 
     def _try_compute(self):
         if self._pending is None:
             return
         ns, x = self._pending
-        refs = self._refs.get(ns) if self._match else self._latest_refs
+        refs = self._refs.get(ns)
+        if refs is None and not self._match and self._latest_refs is not None:
+            # the newest message's point for t (its first before it, its last after it)
+            stamps, points = self._latest_refs
+            refs = points[max(bisect.bisect_right(stamps, ns) - 1, 0)]
         if refs is None:
             return
         self._pending = None

@@ -290,79 +290,128 @@ def command_from_effort(ns, effort, n_joints):
     return ns, u
 
 
-def references_msg(ns, refs):
+def references_msg(ns, refs, step_ns=0):
     """
-    (9)-(11) as ``trajectory_msgs/JointTrajectory`` with one point.
+    (9)-(11) as ``trajectory_msgs/JointTrajectory``: one point, or one per tick ahead.
 
-    positions phi_ref [rad], velocities [rad/s], accelerations [rad/s^2];
-    header.stamp = the sim time the references are for; time_from_start = 0.
+    Parameters
+    ----------
+    ns : int
+        Sim time of the first point [ns], the header stamp.
+    refs : tuple of 3 array_like
+        phi_ref [rad], phidot_ref [rad/s], phiddot_ref [rad/s^2], each of shape
+        (N-1,) for one point, or (H, N-1) for H points.
+    step_ns : int
+        Point j has time_from_start j * ``step_ns`` [ns] (0 for one point): it holds
+        the references of sim time ``ns + j * step_ns``.
+
     """
-    phi, phid, phidd = refs
-    return _trajectory(ns, _joint_names(len(phi)), phi, phid, phidd)
+    phi, phid, phidd = (np.atleast_2d(np.asarray(r, float)) for r in refs)
+    return _trajectory(ns, _joint_names(phi.shape[1]), phi, phid, phidd, int(step_ns))
 
 
-def _slow_trajectory(ns, names, phi, phid, phidd):
+def _slow_trajectory(ns, names, phi, phid, phidd, step_ns):
     msg = JointTrajectory()
     msg.header.stamp = _slow_stamp(ns)
     msg.joint_names = list(names)
-    pt = JointTrajectoryPoint()
-    pt.positions = np.asarray(phi, float).tolist()
-    pt.velocities = np.asarray(phid, float).tolist()
-    pt.accelerations = np.asarray(phidd, float).tolist()
-    msg.points = [pt]
+    points = []
+    for j in range(len(phi)):
+        pt = JointTrajectoryPoint()
+        pt.positions = phi[j].tolist()
+        pt.velocities = phid[j].tolist()
+        pt.accelerations = phidd[j].tolist()
+        sec, nanosec = divmod(j * step_ns, NS)
+        pt.time_from_start = Duration(sec=sec, nanosec=nanosec)
+        points.append(pt)
+    msg.points = points
     return msg
 
 
-def _fast_trajectory(ns, names, phi, phid, phidd):
-    d = _new(Duration)
-    d._sec = d._nanosec = 0
-    pt = _new(JointTrajectoryPoint)
-    pt._positions = _doubles(phi)
-    pt._velocities = _doubles(phid)
-    pt._accelerations = _doubles(phidd)
-    pt._effort = array.array('d')
-    pt._time_from_start = d
+def _fast_trajectory(ns, names, phi, phid, phidd, step_ns):
+    points = []
+    for j in range(len(phi)):
+        d = _new(Duration)
+        d._sec, d._nanosec = divmod(j * step_ns, NS)
+        pt = _new(JointTrajectoryPoint)
+        pt._positions = _doubles(phi[j])
+        pt._velocities = _doubles(phid[j])
+        pt._accelerations = _doubles(phidd[j])
+        pt._effort = array.array('d')
+        pt._time_from_start = d
+        _checked(d, pt)
+        points.append(pt)
     msg = _new(JointTrajectory)
     msg._header = _header(ns, '')
     msg._joint_names = list(names)
-    msg._points = [pt]
-    _checked(d, pt, msg)
+    msg._points = points
+    _checked(msg)
     return msg
 
 
 _trajectory = _choose(_fast_trajectory, _slow_trajectory,
                       (JointTrajectory, JointTrajectoryPoint, Duration, Header, Time), [
-                          (3, ('j1', 'j2'), [0.1, 0.2], np.array([1.0, 2.0]), (-1.0, -2.0))])
+                          (3, ('j1', 'j2'), np.array([[0.1, 0.2]]), np.array([[1.0, 2.0]]),
+                           np.array([[-1.0, -2.0]]), 0),
+                          (5, ('j1',), np.ones((3, 1)), np.zeros((3, 1)), -np.ones((3, 1)),
+                           1_250_000_000)])
 
 
 def references_from_msg(msg):
     """
-    (stamp ns, (phi_ref, phidot_ref, phiddot_ref)) of a ``joint_references`` message.
+    (stamps, (phi_ref, phidot_ref, phiddot_ref)) of a ``joint_references`` message.
+
+    ``stamps`` is a tuple of the sim time of every point [ns], header stamp plus
+    its time_from_start; the arrays have one row per point, shape (H, N-1).
 
     Raises
     ------
     ConversionError
-        Without exactly one point with equal-sized finite fields.
+        See :func:`references_from_points`.
 
     """
-    if len(msg.points) != 1:
-        raise ConversionError(f'references need one point, got {len(msg.points)}')
-    pt = msg.points[0]
-    return references_from_arrays(stamp_to_ns(msg.header.stamp), pt.positions, pt.velocities,
-                                  pt.accelerations)
+    return references_from_points(stamp_to_ns(msg.header.stamp), [
+        (pt.positions, pt.velocities, pt.accelerations,
+         pt.time_from_start.sec * NS + pt.time_from_start.nanosec) for pt in msg.points])
 
 
-def references_from_arrays(ns, positions, velocities, accelerations):
-    """(ns, (phi, phidot, phiddot)) of a point, with the checks of :func:`references_from_msg`."""
-    n = len(positions)
-    if not (n == len(velocities) == len(accelerations)) or n == 0:
-        raise ConversionError('references need equal, non-empty positions, velocities and '
-                              'accelerations')
-    refs = np.empty((3, n))
-    refs[0], refs[1], refs[2] = positions, velocities, accelerations
+def references_from_points(ns, points):
+    """
+    Return (stamps, (phi, phidot, phiddot)) of reference points.
+
+    ``points``: (positions, velocities, accelerations, time_from_start [ns]) per
+    point; ``ns`` the header stamp [ns].
+
+    The checks of a ``joint_references`` message, in this order: at least one
+    point; in every point equal, non-empty positions, velocities and
+    accelerations, the same size in all points; time_from_start not negative
+    and rising from point to point; every value finite.
+
+    Raises
+    ------
+    ConversionError
+        For the first check that fails.
+
+    """
+    if not points:
+        raise ConversionError('references need at least one point')
+    n = len(points[0][0])
+    last = -1
+    for positions, velocities, accelerations, offset in points:
+        if not (len(positions) == len(velocities) == len(accelerations) > 0):
+            raise ConversionError('references need equal, non-empty positions, velocities and '
+                                  'accelerations')
+        if len(positions) != n:
+            raise ConversionError('references points differ in size')
+        if offset <= last:
+            raise ConversionError('references time_from_start must not be negative and must '
+                                  'rise from point to point')
+        last = offset
+    refs = np.empty((3, len(points), n))
+    for j, (positions, velocities, accelerations, _) in enumerate(points):
+        refs[0, j], refs[1, j], refs[2, j] = positions, velocities, accelerations
     if not all_finite(refs):
         raise ConversionError('references are not finite')
-    return ns, (refs[0], refs[1], refs[2])
+    return tuple(ns + p[3] for p in points), (refs[0], refs[1], refs[2])
 
 
 def _slow_planar_pose(x, y, qz, qw):

@@ -92,7 +92,7 @@ class GaitNode(IntraProcessMixin, Node):
     DESCRIPTION = 'Lateral undulation gait (9)-(11) on sim time, with a heading controller.'
     PARAMETERS = ('n_links',) + P.GAIT_PARAMS + ('max_amplitude', 'heading_mode',
                                                  'heading_ref', 'k_theta', 'max_offset',
-                                                 'transition_time', 'lookahead')
+                                                 'transition_time', 'lookahead', 'horizon')
     TOPICS = (
         ('sub', '/clock', 'rosgraph_msgs/Clock',
          'each tick publishes references for it (lookahead: also for the next tick)'),
@@ -116,7 +116,7 @@ class GaitNode(IntraProcessMixin, Node):
         self.rejected = 0
         self._gait = None
         self._last_ns = None
-        self._ahead_ns = None  # stamp of the references last published ahead (lookahead)
+        self._cover = None     # (first, last, interval) [ns] of the ticks published for
         self._step_ns = None   # the last tick interval [ns]
         self._psi_a = 0.0
         self._t_a = 0.0
@@ -168,11 +168,14 @@ class GaitNode(IntraProcessMixin, Node):
                 self._psi_a = self.phase(t)
                 self._t_a = t
                 self._from = None
+        changed = self._gait is not None and gait != self._gait
         if self._gait is None or gait != self._gait:
             self._changed_at = t
         self._gait = gait
         self._n = values['n_links']
         self._values = dict(values)
+        if changed:
+            self._republish_ahead()
         if values['heading_mode'] == 'heading' and self._pose_sub is None:
             # the measured heading is needed in heading mode only
             self._pose_sub = self.create_subscription(PoseStamped, 'cm_pose', self._on_pose,
@@ -288,20 +291,62 @@ class GaitNode(IntraProcessMixin, Node):
             self.get_logger().warning(f'rejected /clock ({exc})', throttle_duration_sec=1.0)
             return
         prev, self._last_ns = self._last_ns, ns
-        if ns == prev or ns != self._ahead_ns:  # a resent tick, or one not published ahead
-            self._publish_references(ns)
-        if self._values['lookahead'] and prev is not None and ns > prev:
-            step = ns - prev
-            if step == self._step_ns:  # regular ticks (one simulator): the next is ns + step
-                self._ahead_ns = ns + step
-                self._publish_references(self._ahead_ns)
+        step = ns - prev if prev is not None and ns > prev else None
+        regular = step is not None and step == self._step_ns  # one simulator ticking evenly
+        if step is not None:
             self._step_ns = step
+        points = self.points_ahead() if regular and self._values['lookahead'] else 0
+        if ns == prev and self._values['lookahead'] and self.published_for(ns):
+            # a resent tick: a subscriber may have missed what was published ahead of it
+            # (a restarted controller), so all of that again, from this tick on
+            first, last, step = self._cover
+            self._publish_references(ns, max((last - ns) // step + 1, self.points_ahead()))
+        elif ns == prev or not self.published_for(ns):  # not published yet
+            self._publish_references(ns, max(points, 1))
+        if points:
+            last = self._cover[1]
+            if last - ns < points * step / 2:  # fewer than half the horizon left ahead
+                self._publish_references(last + step, points)
         if self._values['heading_mode'] == 'heading':
             self._publish_parameters()
 
-    def _publish_references(self, ns):
-        self._pub_refs.publish(self._wire.references(ns, self.references_at(
-            convert.ns_to_sec(ns))))
+    def points_ahead(self):
+        """Ticks of references a message published ahead holds: ``horizon`` (1 in heading mode)."""
+        return 1 if self._values['heading_mode'] == 'heading' else self._values['horizon']
+
+    def published_for(self, ns):
+        """Whether references for the tick ``ns`` [ns] were published (the newest run of ticks)."""
+        if self._cover is None:
+            return False
+        first, last, step = self._cover
+        return first <= ns <= last and (ns == first or (ns - first) % step == 0)
+
+    def _republish_ahead(self):
+        """After a gait change: publish again the ticks after the last one seen, new gait."""
+        if self._cover is None or self._last_ns is None or self._cover[2] != self._step_ns:
+            return
+        first, last, step = self._cover
+        if first <= self._last_ns < last:
+            self._publish_references(self._last_ns + step, (last - self._last_ns) // step)
+
+    def _publish_references(self, ns, count=1):
+        """Publish the references of ``count`` ticks from ``ns`` [ns], one message."""
+        step = self._step_ns if count > 1 else 0
+        if count == 1:
+            refs = self.references_at(convert.ns_to_sec(ns))
+        else:
+            out = np.empty((3, count, self._n - 1))
+            for j in range(count):
+                out[:, j] = self.references_at(convert.ns_to_sec(ns + j * step))
+            refs = tuple(out)
+        self._pub_refs.publish(self._wire.references(ns, refs, step))
+        end = ns + (count - 1) * step
+        cover = self._cover
+        if cover is not None and cover[2] == self._step_ns and cover[0] <= ns <= \
+                cover[1] + self._step_ns and (ns - cover[0]) % self._step_ns == 0:
+            self._cover = (cover[0], max(cover[1], end), cover[2])  # the run goes on
+        else:
+            self._cover = (ns, end, self._step_ns or 1)
 
     def _publish_parameters(self, force=False):
         t = self.sim_time

@@ -117,6 +117,9 @@ SPECS = {
                       'tick (the tick plus the tick interval, when the last two intervals '
                       'were equal): across processes they then reach the controller before '
                       'the state; a gait change applies one tick later'),
+    'horizon': Spec(1, 'with lookahead, the ticks of references published ahead in one '
+                    'message of that many points (the next one when fewer than half remain '
+                    'ahead); heading mode publishes one tick ahead whatever this is [-]', 1, 1000),
     # controller_node
     'law': Spec('linearizing', 'control law: linearizing | simplified | pd', choices=LAWS),
     'pd_kp': Spec(_DEF_PD.kp, 'pd law proportional gain [N m/rad]', 0.0, BIG),

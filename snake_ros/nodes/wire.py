@@ -76,11 +76,12 @@ def command(ns, u):
     return cdr.encode_joint_state(*_sec_nsec(ns), '', convert._joint_names(len(u)), (), (), u)
 
 
-def references(ns, refs):
-    """:func:`convert.references_msg`, serialised (one point, time_from_start 0)."""
-    phi, phid, phidd = refs
-    return cdr.encode_trajectory(*_sec_nsec(ns), '', convert._joint_names(len(phi)),
-                                 ((phi, phid, phidd, (), 0, 0),))
+def references(ns, refs, step_ns=0):
+    """:func:`convert.references_msg`, serialised (point j at time_from_start j * step_ns)."""
+    phi, phid, phidd = (np.atleast_2d(np.asarray(r, float)) for r in refs)
+    points = [(phi[j], phid[j], phidd[j], (), *divmod(j * int(step_ns), convert.NS))
+              for j in range(len(phi))]
+    return cdr.encode_trajectory(*_sec_nsec(ns), '', convert._joint_names(phi.shape[1]), points)
 
 
 def pose(ns, frame_id, x, y, yaw):
@@ -217,16 +218,20 @@ def _references_from(data):
     offset = _after_names(data)
     offset += -offset % 4
     (count,) = _u32.unpack_from(data, _BODY + offset)
-    if count != 1:
-        raise ConversionError(f'references need one point, got {count}')
     offset += 4
-    fields = []
-    for _ in range(4):  # positions, velocities, accelerations, effort
-        values, offset = _read_doubles(data, offset)
-        fields.append(values)
-    if _BODY + offset + -offset % 4 + 8 > len(data):
-        raise ConversionError('time_from_start beyond the end of the payload')
-    return convert.references_from_arrays(_ns(data), *fields[:3])
+    points = []
+    for _ in range(count):
+        fields = []
+        for _ in range(4):  # positions, velocities, accelerations, effort
+            values, offset = _read_doubles(data, offset)
+            fields.append(values)
+        offset += -offset % 4
+        if _BODY + offset + 8 > len(data):
+            raise ConversionError('time_from_start beyond the end of the payload')
+        sec, nanosec = _stamp.unpack_from(data, _BODY + offset)  # a Duration: int32, uint32
+        offset += 8
+        points.append((*fields[:3], sec * convert.NS + nanosec))
+    return convert.references_from_points(_ns(data), points)
 
 
 def _pose_from(data):
@@ -328,6 +333,7 @@ def _check():
     x = np.array([0.1, -0.2, 0.3, 1.5, -2.5, 0.01, 0.02, -0.03, 0.5, 0.25])
     u = np.array([1.0, -2.0, 0.5])
     refs = (np.array([0.1, 0.2, 0.3]), np.array([-1.0, 0.0, 1.0]), np.array([2.0, 3.0, 4.0]))
+    chunk = tuple(np.outer(np.arange(1.0, 5.0), r) for r in refs)  # 4 points
     pairs = []
     for ns in (0, 1_500_000_001, 7 * _NS + 999_999_999):
         pairs += [
@@ -338,6 +344,7 @@ def _check():
             (joint_state(ns, u, u[::-1], u * 2), convert.joint_state_msg(ns, u, u[::-1], u * 2)),
             (command(ns, u), convert.command_msg(ns, u)),
             (references(ns, refs), convert.references_msg(ns, refs)),
+            (references(ns, chunk, 10_000_000), convert.references_msg(ns, chunk, 10_000_000)),
             (pose(ns, 'world', 1.5, -2.0, 0.75), convert.pose_msg(ns, 'world', 1.5, -2.0, 0.75)),
             (pose(ns, 'ab', 1.5, -2.0, -3.0), convert.pose_msg(ns, 'ab', 1.5, -2.0, -3.0)),
             (twist(ns, 'odom', 0.1, 0.2, 0.3), convert.twist_msg(ns, 'odom', 0.1, 0.2, 0.3)),
