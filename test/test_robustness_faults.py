@@ -61,9 +61,15 @@ def _kill(proc):
 
 def _env_ok(proc, env):
     """The child runs on this test's domain, DDS confined to localhost."""
-    with open(f'/proc/{proc.pid}/environ', 'rb') as fh:
-        penv = dict(kv.split(b'=', 1) for kv in fh.read().split(b'\0') if b'=' in kv)
-    assert penv[b'ROS_AUTOMATIC_DISCOVERY_RANGE'] == b'LOCALHOST'
+    import time
+    deadline = time.monotonic() + 10.0
+    while True:  # right after the fork the child may still show this process's environment
+        with open(f'/proc/{proc.pid}/environ', 'rb') as fh:
+            penv = dict(kv.split(b'=', 1) for kv in fh.read().split(b'\0') if b'=' in kv)
+        if b'ROS_AUTOMATIC_DISCOVERY_RANGE' in penv or time.monotonic() > deadline:
+            break
+        time.sleep(0.05)
+    assert penv.get(b'ROS_AUTOMATIC_DISCOVERY_RANGE') == b'LOCALHOST'
     assert penv[b'ROS_DOMAIN_ID'] == env['ROS_DOMAIN_ID'].encode()
 
 
@@ -116,9 +122,10 @@ def test_controller_killed_realtime_zero_torque(ros_context, ros_env, tmp_path):
         # a restarted controller takes over again
         n_cmd = len(cmds)
         procs.append(_start('controller_node', ros_env, common, tmp_path, tag='controller2'))
-        assert spin_until(ex, lambda: len(cmds) > n_cmd + 20, 60.0)
-        spin_until(ex, lambda: False, 0.3)
-        assert np.any(joints[-1].effort)
+        # (a reader joining late may first get the states queued while it started, all at
+        # once, seconds later: it answers those too, stale, before it is current)
+        assert spin_until(ex, lambda: len(cmds) > n_cmd + 20 and all(
+            np.any(m.effort) for m in joints[-10:]), 60.0)
         assert procs[2][1].poll() is None  # the simulator stayed up
     finally:
         stop_processes(procs, grace=3.0)
@@ -128,7 +135,7 @@ def test_controller_killed_realtime_zero_torque(ros_context, ros_env, tmp_path):
 @pytest.mark.slow
 def test_controller_killed_lockstep_waits_and_resumes(ros_context, ros_env, tmp_path):
     """Lockstep: the sim waits and warns; a restarted controller resumes the same run."""
-    duration = 1.5
+    duration = 6.0  # long enough to be stopped in: 1.5 s ran through in 0.22 s wall
     common = dict(n_links=N)
     probe = Probe(ros_context)
     states = probe.listen(JointState, 'model_state', qos.STATE)
@@ -309,12 +316,16 @@ def test_recorder_process_loses_nothing_under_cpu_load(ros_env, tmp_path):
         for m in reader.decoded(topics=['/model_state', '/cm_pose', '/joint_commands',
                                         '/joint_references', '/clock']):
             stamp = m.message.clock if m.topic == '/clock' else m.message.header.stamp
-            ks.setdefault(m.topic, set()).add(round(convert.stamp_to_ns(stamp) * 1e-7))
+            got = ks.setdefault(m.topic, set())
+            if m.topic == '/joint_references':  # every point: the gait's horizon
+                got.update(round(t * 1e-7) for t in convert.references_from_msg(m.message)[0])
+            else:
+                got.add(round(convert.stamp_to_ns(stamp) * 1e-7))
     # cm_pose gates the start (start_subscribers); the recorder subscribes to the other
     # topics as it discovers them, maybe after t = 0: from then on, every message
     assert ks['/cm_pose'] == set(range(steps + 1))
     for topic in ('/model_state', '/joint_commands', '/joint_references', '/clock'):
-        got = ks[topic]  # (the gait's lookahead may add the tick after the last)
+        got = ks[topic]  # (the references published ahead go beyond the last tick)
         missing = set(range(min(got), steps + 1)) - got
         assert not missing, (topic, sorted(missing)[:20])
 
