@@ -123,8 +123,10 @@ def test_horizon_publishes_ticks_ahead_in_one_message(ros_context):
             return [[t // ms for t, _ in points_of(m)] for m in refs[n0:]]
 
         ms = 10_000_000
-        got = [ticks_after(k) for k in range(10)]
-        assert got == [[[0]], [[1]], [[2, 3, 4, 5, 6]], [], [[7, 8, 9, 10, 11]], [], [], [], [],
+        assert ticks_after(0) == [[0]]
+        assert ticks_after(0) == [[0]]  # resent before any interval is known: one point
+        got = [ticks_after(k) for k in range(1, 10)]
+        assert got == [[[1]], [[2, 3, 4, 5, 6]], [], [[7, 8, 9, 10, 11]], [], [], [], [],
                        [[12, 13, 14, 15, 16]]]
         assert ticks_after(9) == [[9, 10, 11, 12, 13, 14, 15, 16]]  # a resent tick: all again
         for msg in refs:

@@ -1,15 +1,22 @@
 """
 gait_node: lateral undulation references (9)-(11), driven by ``/clock``.
 
-For every ``/clock`` message (sim time t) the node publishes
-``joint_references`` stamped t, so in lockstep the controller has the
-references of every state stamp. With ``lookahead`` it also publishes, on a
-tick t_k, those of the next tick t_k + (t_k - t_k-1) once two consecutive tick
-intervals were equal, and does not repeat them when that tick comes (a resent
-tick is answered again): across processes the references then reach the
-controller before the state instead of one hop after it (the simulator
-publishes ``/clock`` t_k+1 before it steps, but the state is there first in
-nearly every period). Its time is that ``/clock`` subscription, so
+For every ``/clock`` message (sim time t) whose references it has not
+published yet, the node publishes ``joint_references`` for t, so in lockstep
+the controller has the references of every state stamp. A message holds one
+point or several: point j is the references of sim time header.stamp + its
+time_from_start. With ``lookahead``, once two consecutive tick intervals were
+equal (one simulator ticking regularly), it publishes ahead the ticks t_k + j
+(t_k - t_k-1), ``horizon`` H of them in one message, the next such message
+when fewer than H/2 ticks are left ahead, and does not publish them again when
+they come: across processes the references then reach the controller before
+the state instead of one hop after it, and the gait publishes once every H
+ticks (H = 1: the next tick on every tick). A resent tick (the simulator
+waiting for an answer, e.g. from a restarted controller that missed what was
+published ahead) gets its references and those of every tick published ahead
+again; a gait change publishes the ticks already sent ahead again, with the
+new gait. In heading mode the horizon is 1 (phi0 follows the measured heading
+every tick). Its time is that ``/clock`` subscription, so
 it sets ``use_sim_time`` false (a time source would take every tick a second
 time). The gait phase obeys psi' = omega over sim time (piecewise: psi = psi_a
 + omega (t - t_a), re-anchored when omega changes), so the references stay
@@ -95,10 +102,10 @@ class GaitNode(IntraProcessMixin, Node):
                                                  'transition_time', 'lookahead', 'horizon')
     TOPICS = (
         ('sub', '/clock', 'rosgraph_msgs/Clock',
-         'each tick publishes references for it (lookahead: also for the next tick)'),
+         'a tick not published yet gets its references (lookahead: ticks ahead, horizon)'),
         ('pub', 'joint_references', 'trajectory_msgs/JointTrajectory',
-         'one point: phi_ref [rad], phidot_ref [rad/s], phiddot_ref [rad/s^2]; '
-         'stamp = sim time'),
+         'a point per tick: phi_ref [rad], phidot_ref [rad/s], phiddot_ref [rad/s^2]; '
+         'point j at sim time stamp + time_from_start'),
         ('pub', 'gait/parameters', 'std_msgs/String',
          'latched JSON of the current gait (rad, rad/s)'),
         ('sub', 'gait/amplitude', 'std_msgs/Float64', 'alpha [rad]'),
@@ -296,7 +303,8 @@ class GaitNode(IntraProcessMixin, Node):
         if step is not None:
             self._step_ns = step
         points = self.points_ahead() if regular and self._values['lookahead'] else 0
-        if ns == prev and self._values['lookahead'] and self.published_for(ns):
+        if (ns == prev and self._values['lookahead'] and self.published_for(ns)
+                and self._cover[2] == self._step_ns):
             # a resent tick: a subscriber may have missed what was published ahead of it
             # (a restarted controller), so all of that again, from this tick on
             first, last, step = self._cover
