@@ -162,7 +162,7 @@ class ControllerNode(IntraProcessMixin, Node):
             self.get_logger().warning(f'rejected references: {exc}', throttle_duration_sec=2.0)
             return
         refs = self._refs
-        points = [(p, v, a) for p, v, a in zip(phi, phid, phidd)]
+        points = list(zip(phi, phid, phidd))
         refs.update(zip(stamps, points))
         while len(refs) > REFS_KEPT:
             refs.popitem(last=False)

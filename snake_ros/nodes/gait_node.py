@@ -307,8 +307,8 @@ class GaitNode(IntraProcessMixin, Node):
                 and self._cover[2] == self._step_ns):
             # a resent tick: a subscriber may have missed what was published ahead of it
             # (a restarted controller), so all of that again, from this tick on
-            first, last, step = self._cover
-            self._publish_references(ns, max((last - ns) // step + 1, self.points_ahead()))
+            _, last, interval = self._cover
+            self._publish_references(ns, max((last - ns) // interval + 1, self.points_ahead()))
         elif ns == prev or not self.published_for(ns):  # not published yet
             self._publish_references(ns, max(points, 1))
         if points:
