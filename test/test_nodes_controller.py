@@ -22,24 +22,39 @@ def a_state(snake, seed=1):
     return x + 0.1 * rng.standard_normal(x.size)
 
 
-@pytest.mark.parametrize('law', ['linearizing', 'pd'])
-def test_torques_equal_compute_input(ros_context, law):
-    snake = SnakeParams(n_links=8, mass=1.2)
-    overrides = dict(law=law, n_links=8, mass=1.2, kp=15.0, kd=4.0, pd_kp=3.0, pd_kd=0.7,
-                     pd_kff=0.1, torque_limit=0.0)
-    ctrl = ControllerNode(context=ros_context, parameter_overrides=[
+def rig(ctx, overrides):
+    """
+    Start a controller with ``overrides`` and a probe matched to it.
+
+    Returns (ctrl, probe, commands received, state publisher, references
+    publisher, executor).
+    """
+    ctrl = ControllerNode(context=ctx, parameter_overrides=[
         Parameter(k, value=v) for k, v in overrides.items()])
-    probe = Probe(ros_context)
+    probe = Probe(ctx)
     cmds = probe.listen(JointState, 'joint_commands', qos.STATE)
     state_pub = probe.publisher(JointState, 'model_state', qos.STATE)
     refs_pub = probe.publisher(type(convert.references_msg(0, ([0.0],) * 3)),
                                'joint_references', qos.STATE)
-    ex = SingleThreadedExecutor(context=ros_context)
+    ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(ctrl)
     ex.add_node(probe)
     try:
         assert wait_matched(ex, state_pub) and wait_matched(ex, refs_pub)
         assert spin_until(ex, lambda: probe.count_publishers('joint_commands') >= 1)
+    except BaseException:
+        destroy(ex, [ctrl, probe])
+        raise
+    return ctrl, probe, cmds, state_pub, refs_pub, ex
+
+
+@pytest.mark.parametrize('law', ['linearizing', 'pd'])
+def test_torques_equal_compute_input(ros_context, law):
+    snake = SnakeParams(n_links=8, mass=1.2)
+    overrides = dict(law=law, n_links=8, mass=1.2, kp=15.0, kd=4.0, pd_kp=3.0, pd_kd=0.7,
+                     pd_kff=0.1, torque_limit=0.0)
+    ctrl, probe, cmds, state_pub, refs_pub, ex = rig(ros_context, overrides)
+    try:
         gait = GaitParams(alpha=0.4, phi0=0.02)
         for k, t in enumerate((0.0, 0.25, 0.5)):
             ns = convert.sec_to_ns(t)
@@ -80,16 +95,7 @@ def test_law_model_mismatch_rejected(ros_context):
 def test_each_point_of_a_references_message_answers_its_state(ros_context):
     """A message of 5 points, 10 ms apart: every state of those times gets its own point."""
     snake = SnakeParams(n_links=6)
-    ctrl = ControllerNode(context=ros_context, parameter_overrides=[
-        Parameter('n_links', value=6)])
-    probe = Probe(ros_context)
-    cmds = probe.listen(JointState, 'joint_commands', qos.STATE)
-    state_pub = probe.publisher(JointState, 'model_state', qos.STATE)
-    refs_pub = probe.publisher(type(convert.references_msg(0, ([0.0],) * 3)),
-                               'joint_references', qos.STATE)
-    ex = SingleThreadedExecutor(context=ros_context)
-    ex.add_node(ctrl)
-    ex.add_node(probe)
+    ctrl, probe, cmds, state_pub, refs_pub, ex = rig(ros_context, dict(n_links=6))
 
     def command_for(ns, x):
         state_pub.publish(convert.model_state_msg(ns, x, 'complex', 6))
@@ -99,8 +105,6 @@ def test_each_point_of_a_references_message_answers_its_state(ros_context):
         return np.array(got[-1].effort) if got else None
 
     try:
-        assert wait_matched(ex, state_pub) and wait_matched(ex, refs_pub)
-        assert spin_until(ex, lambda: probe.count_publishers('joint_commands') >= 1)
         gait = GaitParams(alpha=0.4, phi0=0.02)
         t0, step = 2_000_000_000, 10_000_000
         times = [t0 + j * step for j in range(5)]
