@@ -350,8 +350,8 @@ class GaitNode(IntraProcessMixin, Node):
         self._pub_refs.publish(self._wire.references(ns, refs, step))
         end = ns + (count - 1) * step
         cover = self._cover
-        if cover is not None and cover[2] == self._step_ns and cover[0] <= ns <= \
-                cover[1] + self._step_ns and (ns - cover[0]) % self._step_ns == 0:
+        if cover is not None and cover[2] == self._step_ns and (
+                self.published_for(ns) or ns == cover[1] + cover[2]):
             self._cover = (cover[0], max(cover[1], end), cover[2])  # the run goes on
         else:
             self._cover = (ns, end, self._step_ns or 1)
