@@ -113,10 +113,10 @@ SPECS = {
     'transition_time': Spec(1.0, 'blend a gait change over this sim time (quintic '
                             'smoothstep, references stay continuous), 0 = switch at once [s]',
                             0.0, 1000.0),
-    'lookahead': Spec(False, 'on each /clock tick also publish the references for the next '
-                      'tick (the tick plus the tick interval, when the last two intervals '
-                      'were equal): across processes they then reach the controller before '
-                      'the state; a gait change applies one tick later'),
+    'lookahead': Spec(False, 'publish the references of ticks ahead of /clock (the tick plus '
+                      'multiples of the tick interval, once the last two intervals were '
+                      'equal; how many: horizon): across processes they then reach the '
+                      'controller before the state; a gait change publishes them again'),
     'horizon': Spec(1, 'with lookahead, the ticks of references published ahead in one '
                     'message of that many points (the next one when fewer than half remain '
                     'ahead); heading mode publishes one tick ahead whatever this is [-]', 1, 1000),
