@@ -12,12 +12,16 @@ complex model (4) with the paper's parameters (``SnakeParams`` defaults, T =
 ``fig7.png`` ... ``fig10.png``
     the average velocity (30) against alpha, omega, omega with delta = 20 deg
     (N = 20) and delta, one panel per friction model and N, with Proposition 1's
-    scaling (fitted on the small-parameter end) dashed.
+    scaling (fitted on the small-parameter end) dashed; the runs whose gait's
+    reference shape crosses itself hollow.
 ``runs.csv``
-    every run: parameters (SI and degrees), solver settings, (30), solver stats.
+    every run: parameters (SI and degrees), solver settings, (30), solver stats,
+    and whether the gait's reference shape crosses itself (``self_intersecting``)
+    or comes closer than the body width (``self_colliding``).
 ``report.md``
     each claim of Proposition 1 and Section VI with the measured verdict, the
-    simplified model (7) against (28), and the solver convergence checks.
+    self-intersecting gaits, the simplified model (7) against (28), and the
+    solver convergence checks.
 
 The runs are spread over a ``concurrent.futures`` executor: a
 ``ProcessPoolExecutor`` (``--jobs``, default ``os.cpu_count()``) or, with

@@ -4,7 +4,8 @@ The figures of ``snake-ros reproduce``: Figs. 6-10 of the paper, rerun, as PNG b
 :func:`render_figure` runs in a worker (process pool or dask), so only bytes
 travel back and the workers need no shared file system. Each figure has its
 own Agg canvas (:func:`_figure`; no pyplot state, no global backend switch), as
-in :mod:`snake_ros.analysis.plotting`.
+in :mod:`snake_ros.analysis.plotting`. Runs whose gait's reference shape crosses
+itself (``self_intersecting``, :func:`~.runner.self_collision`) are drawn hollow.
 """
 
 import io
@@ -19,6 +20,7 @@ from .statistics import full_periods, proportional_fit, series
 from ..core.averaging import k_delta, optimal_delta
 
 DPI = 100
+HOLLOW_LABEL = 'body crosses itself'
 
 
 def _figure(width, height):
@@ -41,6 +43,17 @@ def _save(fig, path):
     fig.subplots_adjust(left=0.75 / w, right=1.0 - 0.15 / w, bottom=0.55 / h,
                         top=1.0 - 0.85 / h, wspace=0.32, hspace=0.6)
     fig.savefig(path, dpi=DPI, format='png')
+    return fig
+
+
+def _hollow(ax, x, v, res, color):
+    """Draw the points of ``res`` whose reference shape crosses itself as hollow markers."""
+    mask = np.array([bool(r.get('self_intersecting')) for r in res], bool)
+    if mask.any():
+        labels = ax.get_legend_handles_labels()[1]
+        ax.plot(np.asarray(x)[mask], np.asarray(v)[mask], 'o', ms=6, mfc='white',
+                mec=color, mew=1.2, zorder=3,
+                label='_' + HOLLOW_LABEL if HOLLOW_LABEL in labels else HOLLOW_LABEL)
 
 
 def render_figure(name, plan, tasks, results):
@@ -76,7 +89,7 @@ def render_figure(name, plan, tasks, results):
 
 
 def plot_fig6(path):
-    """Fig. 6: max k_delta and the maximising delta against N = 2..30."""
+    """Fig. 6: max k_delta and the maximising delta against N = 2..30; return the Figure."""
     ns = np.arange(2, 31)
     dstar = np.full(len(ns), np.nan)
     kmax = np.zeros(len(ns))
@@ -106,7 +119,7 @@ def plot_fig6(path):
     a2.set_ylabel('max k_delta')
     a2.set_title('maximum of k_delta')
     a2.grid(alpha=0.3)
-    _save(fig, path)
+    return _save(fig, path)
 
 
 def _panel_title(fr, n, **vals):
@@ -115,7 +128,7 @@ def _panel_title(fr, n, **vals):
 
 
 def plot_sweep(path, plan, tasks, results, figure):
-    """Figs. 7, 8 and 10: one panel per (friction, N)."""
+    """Figs. 7, 8 and 10: one panel per (friction, N); return the Figure."""
     frs, links = plan.frictions, plan.links
     var = dict(fig7='alpha', fig8='omega', fig10='delta')[figure]
     title = {'fig7': 'Fig. 7: average velocity (30) against alpha',
@@ -128,7 +141,7 @@ def plot_sweep(path, plan, tasks, results, figure):
             ds = plan.dstar[n]
             dsd = math.degrees(ds)
             if figure == 'fig7':
-                x, v = series(tasks, results, figure, fr, n, var, delta=ds)
+                x, v, res = series(tasks, results, figure, fr, n, var, True, delta=ds)
                 c = proportional_fit(x, v, 2.0)
                 xs = np.linspace(0, x[-1], 100)
                 ax.plot(xs, c * xs ** 2, 'k--', lw=1, label='c alpha^2 (low end)')
@@ -136,7 +149,7 @@ def plot_sweep(path, plan, tasks, results, figure):
                                           delta=f'{dsd:.1f} deg'), fontsize=9)
                 ax.set_xlabel('alpha [deg]')
             elif figure == 'fig8':
-                x, v = series(tasks, results, figure, fr, n, var, delta=ds)
+                x, v, res = series(tasks, results, figure, fr, n, var, True, delta=ds)
                 c = proportional_fit(*full_periods(x, v), 1.0)
                 xs = np.linspace(0, x[-1], 100)
                 ax.plot(xs, c * xs, 'k--', lw=1, label='c omega (low end)')
@@ -144,15 +157,16 @@ def plot_sweep(path, plan, tasks, results, figure):
                                           delta=f'{dsd:.1f} deg'), fontsize=9)
                 ax.set_xlabel('omega [deg/s]')
             else:
-                x, v = series(tasks, results, figure, fr, n, var,
-                              alpha=math.radians(plan.alpha_fixed_deg(n)))
+                x, v, res = series(tasks, results, figure, fr, n, var, True,
+                                   alpha=math.radians(plan.alpha_fixed_deg(n)))
                 if fr == 'viscous':
-                    xs5, v5 = series(tasks, results, figure, fr, n, var,
-                                     alpha=math.radians(plan.alpha_small_deg))
+                    xs5, v5, res5 = series(tasks, results, figure, fr, n, var, True,
+                                           alpha=math.radians(plan.alpha_small_deg))
                     if len(v5):
                         ax.plot(xs5, v5 * v.max() / v5.max(), '^-', ms=2, lw=0.8,
                                 color='C2', label=f'alpha = {plan.alpha_small_deg:g} deg, '
                                 'scaled to the same peak')
+                        _hollow(ax, xs5, v5 * v.max() / v5.max(), res5, 'C2')
                 ax.axvline(dsd, color='k', ls='--', lw=1, label=f'k_delta max {dsd:.1f}')
                 xs = np.linspace(0, x[-1], 200)
                 kd = k_delta(np.radians(xs), n)
@@ -162,17 +176,19 @@ def plot_sweep(path, plan, tasks, results, figure):
                                           omega=f'{plan.omega_fixed_deg:g} deg/s'),
                              fontsize=9)
                 ax.set_xlabel('delta [deg]')
-            ax.plot(x, v, 'o-', ms=3, color='C0' if fr == 'viscous' else 'C3', label='(30)')
+            color = 'C0' if fr == 'viscous' else 'C3'
+            ax.plot(x, v, 'o-', ms=3, color=color, label='(30)')
+            _hollow(ax, x, v, res, color)
             ax.set_ylabel('vbar [m/s]')
             ax.grid(alpha=0.3)
             # the low-end scaling may leave the frame: that is the departure
             ax.set_ylim(min(0.0, float(np.min(v))), 1.25 * float(np.max(v)))
             ax.legend(fontsize=7)
-    _save(fig, path)
+    return _save(fig, path)
 
 
 def plot_fig9(path, plan, tasks, results):
-    """Fig. 9: N = 20 omega sweep with delta = 20 deg beside delta*."""
+    """Fig. 9: N = 20 omega sweep with delta = 20 deg beside delta*; return the Figure."""
     n = FIG9_LINKS
     fig, axes = _grid(1, len(plan.frictions),
                       f'Fig. 9: N = {n}, omega sweep with delta = {FIG9_DELTA_DEG:g} deg '
@@ -180,8 +196,9 @@ def plot_fig9(path, plan, tasks, results):
     for j, fr in enumerate(plan.frictions):
         ax = axes[0, j]
         for d, style in ((plan.dstar[n], 'o-'), (math.radians(FIG9_DELTA_DEG), 's-')):
-            x, v = series(tasks, results, 'fig9', fr, n, 'omega', delta=d)
+            x, v, res = series(tasks, results, 'fig9', fr, n, 'omega', True, delta=d)
             line, = ax.plot(x, v, style, ms=3, label=f'delta = {math.degrees(d):.1f} deg')
+            _hollow(ax, x, v, res, line.get_color())
             c = proportional_fit(*full_periods(x, v), 1.0)
             ax.plot([0, x[-1]], [0, c * x[-1]], '--', lw=1, color=line.get_color(),
                     label='low-end linear fit')
@@ -191,4 +208,4 @@ def plot_fig9(path, plan, tasks, results):
         ax.set_ylabel('vbar [m/s]')
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)
-    _save(fig, path)
+    return _save(fig, path)

@@ -17,6 +17,8 @@ import numpy as np
 from .plan import (DURATION, FIG9_DELTA_DEG, FIG9_LINKS, LOW_END_POINTS, N_SAMPLES, REL_TOL,
                    SIMPLIFIED_ATOL, SIMPLIFIED_DURATION, SIMPLIFIED_RTOL, VISCOUS_TOL,
                    VISCOUS_TOL_FINE)
+from ..core.collision import BODY_WIDTH
+from ..core.params import SnakeParams
 
 TEMPLATE = 'report_template.md'
 
@@ -107,6 +109,8 @@ def report_text(plan, an, n_runs, jobs_text, runs_time, cpu_time, total_time):
         out += fill('fig10', omega=f'{plan.omega_fixed_deg:g}',
                     alpha_small=f'{plan.alpha_small_deg:g}',
                     rows=[_fig10_row(r) for r in an.delta], coulomb_n3=_fig10_coulomb_n3(an))
+    if an.gaits:
+        out += _self_intersecting(an)
     if an.simplified:
         out += fill('simplified', duration=f'{SIMPLIFIED_DURATION:g}',
                     rtol=f'{SIMPLIFIED_RTOL:g}', atol=f'{SIMPLIFIED_ATOL:g}',
@@ -180,6 +184,12 @@ def short_verdicts(plan, an):
                 text('verdict_delta_case', n=r['n'], alpha=f'{r["alpha"]:g}',
                      best=f'{r["best"]:.1f}', dstar=f'{r["dstar"]:.1f}', verdict=r['verdict'])
                 for r in rows)))
+    if an.gaits:
+        crossing = [r for r in an.self_collision if r['crosses']]
+        which = text('verdict_self_intersecting_which', runs=sum(r['runs'] for r in crossing),
+                     ns=', '.join(f'N = {n}' for n in sorted({r['n'] for r in crossing})))
+        out.append(text('verdict_self_intersecting', crossing=len(crossing), gaits=an.gaits,
+                        which=which if crossing else ''))
     if an.simplified:
         out.append(text('verdict_simplified', worst=f'{100 * _worst_simplified(an):.2f}',
                         count=len(an.simplified)))
@@ -287,6 +297,22 @@ def _fig10_coulomb_n3(an):
                 dstar=f'{r["dstar"]:.1f}', vmax=f'{r["vmax"]:.3g}',
                 verdict=text('fig10_n3_not_confirmed' if r['within']
                              else 'fig10_n3_confirmed'))
+
+
+def _self_intersecting(an):
+    crossing = [r for r in an.self_collision if r['crosses']]
+    near = [r for r in an.self_collision if not r['crosses']]
+    table = fill('self_intersecting_table', rows=[
+        text('self_intersecting_row', n=r['n'], alpha=f'{r["alpha"]:g}',
+             delta=f'{r["delta"]:.2f}', runs=r['runs'], figures=', '.join(r['figures']),
+             frictions=', '.join(r['frictions'])) for r in crossing]) if crossing else []
+    width = f'{100 * BODY_WIDTH:g}'
+    colliding = (fill('self_colliding', width=width, count=len(near), which='; '.join(
+        text('self_colliding_gait', n=r['n'], alpha=f'{r["alpha"]:g}', delta=f'{r["delta"]:.2f}',
+             figures=', '.join(r['figures'])) for r in near))
+        if near else fill('self_colliding_none', width=width))
+    return fill('self_intersecting', link_length=f'{SnakeParams().link_length:g}',
+                crossing=len(crossing), gaits=an.gaits, table=table, colliding=colliding)
 
 
 def _worst_simplified(an):

@@ -15,6 +15,7 @@ from tqdm import tqdm
 
 from .plan import COULOMB_STEP, FRICTIONS, N_SAMPLES
 from ..core.averaging import predict
+from ..core.collision import BODY_WIDTH, gait_verdict
 from ..core.params import ControllerGains, GaitParams, SimplifiedCoeffs, SnakeParams
 from ..core.simplified_run import run_simplified, transient_time
 from ..core.simulate import run_complex
@@ -32,8 +33,9 @@ def run_task(task):
     Returns
     -------
     dict
-        ``run_id``, ``average_velocity`` [m/s], ``wall_time_s``, solver stats and,
-        for the simplified model, the cycle averages and the prediction (28).
+        ``run_id``, ``average_velocity`` [m/s], ``wall_time_s``, solver stats, for
+        the complex model :func:`self_collision`'s verdicts and, for the simplified
+        model, the cycle averages and the prediction (28).
 
     """
     gains = ControllerGains(kp=20.0, kd=5.0)
@@ -54,7 +56,7 @@ def run_task(task):
                    rejected_steps=s['rejected_steps'],
                    newton_iterations=r.meta.get('newton_iterations'), status=s['status'],
                    step=r.meta.get('step'), final_heading=s['final_heading'],
-                   path_velocity=_path_length(r.p) / r.duration)
+                   path_velocity=_path_length(r.p) / r.duration, **self_collision(task))
     else:
         coeffs = SimplifiedCoeffs()
         r = run_simplified(task['n_links'], gait, gains, coeffs, 1.0, task['duration'],
@@ -71,6 +73,33 @@ def run_task(task):
     if out['status'] < 0:
         raise RuntimeError(f'run {task["run_id"]} failed (status {out["status"]}): {task}')
     return out
+
+
+def self_collision(task):
+    """
+    Whether the reference shape of a complex-model task's gait meets itself (issue 18).
+
+    The joint angles (9), phi_i = alpha sin(psi + (i - 1) delta) + phi0, over a gait
+    cycle psi in [0, 2 pi), links as segments of the default length L = 0.14 m
+    (``SnakeParams``), decided by :func:`snake_ros.core.collision.gait_verdict` (about
+    a millisecond; the model itself has no contact between links).
+
+    Parameters
+    ----------
+    task : dict
+        A ``kind`` = ``'complex'`` element of :func:`build_tasks` (angles in rad).
+
+    Returns
+    -------
+    dict
+        ``self_intersecting``: two non-adjacent links touch or cross at some phase;
+        ``self_colliding``: they come closer than ``BODY_WIDTH`` (0.051 m) or cross.
+
+    """
+    snake = SnakeParams(n_links=task['n_links'])
+    v = gait_verdict(snake.n_links, snake.link_length, task['alpha'], task['delta'],
+                     task['phi0'], body_width=BODY_WIDTH)
+    return dict(self_intersecting=v['crosses'], self_colliding=v['collides'])
 
 
 def _path_length(p):

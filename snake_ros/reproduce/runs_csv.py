@@ -1,4 +1,10 @@
-"""``runs.csv`` of ``snake-ros reproduce``: one row per run, parameters in SI and degrees."""
+"""
+``runs.csv`` of ``snake-ros reproduce``: one row per run, parameters in SI and degrees.
+
+``self_intersecting`` and ``self_colliding`` are 1 or 0 for a complex-model run
+(:func:`~.runner.self_collision`: its gait's reference shape crosses itself; comes
+closer than the body width 0.051 m or crosses) and empty for the simplified model.
+"""
 
 import csv
 import math
@@ -11,11 +17,15 @@ CSV_COLUMNS = (
     'cycle_v_theta_rad_s', 'pred_v_t_m_s', 'pred_v_n_m_s', 'pred_v_theta_rad_s',
     'path_velocity_m_s', 'final_heading_deg', 'wall_time_s', 'rhs_evaluations', 'steps',
     'rejected_steps', 'newton_iterations',
-    'status')
+    'status', 'self_intersecting', 'self_colliding')
 
 
 def _num(v):
     return '' if v is None else repr(float(v)) if isinstance(v, float) else str(v)
+
+
+def _flag(v):
+    return None if v is None else int(bool(v))
 
 
 def csv_rows(tasks, results):
@@ -39,7 +49,9 @@ def csv_rows(tasks, results):
                    steps=r['steps'], rejected_steps=r['rejected_steps'],
                    newton_iterations=r['newton_iterations'], status=r['status'],
                    path_velocity_m_s=r['path_velocity'],
-                   final_heading_deg=math.degrees(r['final_heading']))
+                   final_heading_deg=math.degrees(r['final_heading']),
+                   self_intersecting=_flag(r.get('self_intersecting')),
+                   self_colliding=_flag(r.get('self_colliding')))
         cyc = r.get('cycle') or (None, None, None)
         pred = r.get('pred') or (None, None, None)
         row.update(cycle_v_t_m_s=cyc[0], cycle_v_n_m_s=cyc[1], cycle_v_theta_rad_s=cyc[2],

@@ -2,7 +2,11 @@
 The measured verdicts: exponents, ranges, departures and peaks of the sweeps (:func:`analyse`).
 
 Velocities are the average velocity (30) [m/s]; swept values in degrees
-(deg/s for omega), as in the paper's figures.
+(deg/s for omega), as in the paper's figures. The gaits whose reference shape
+meets itself (:func:`~.runner.self_collision`) are collected by
+:func:`self_collision_rows`; the fits and verdicts keep them (the model has no
+contact between links, so their runs are as valid as the others, of a body that
+passes through itself).
 """
 
 import math
@@ -141,6 +145,8 @@ class Analysis:
         self.delta = []
         self.simplified = []
         self.convergence = []
+        self.gaits = 0
+        self.self_collision = []
 
 
 def analyse(plan, tasks, results):
@@ -200,7 +206,49 @@ def analyse(plan, tasks, results):
             an.simplified.append((t, r))
     if 'convergence' in plan.parts:
         an.convergence = _convergence_rows(tasks, results)
+    an.gaits = len({_gait_key(t) for t in tasks if t['kind'] == 'complex'})
+    an.self_collision = self_collision_rows(tasks, results)
     return an
+
+
+def _gait_key(task):
+    """(N, alpha, delta, phi0) of a complex-model task, angles in degrees (rounded)."""
+    return (task['n_links'],) + tuple(round(math.degrees(task[k]), 6)
+                                      for k in ('alpha', 'delta', 'phi0'))
+
+
+def self_collision_rows(tasks, results):
+    """
+    Return the gaits whose reference shape collides (closer than the body width or crosses).
+
+    Parameters
+    ----------
+    tasks, results : list of dict
+        The runs and :func:`~.runner.run_task`'s results (``self_intersecting``,
+        ``self_colliding`` for the complex model).
+
+    Returns
+    -------
+    list of dict
+        One per gait, sorted by (N, alpha, delta, phi0): ``n``, ``alpha``, ``delta``,
+        ``phi0`` [deg], ``crosses`` (bool), ``runs`` (how many), ``figures`` and
+        ``frictions`` (the tags and friction models of those runs, in order of
+        appearance).
+
+    """
+    rows = {}
+    for t, r in zip(tasks, results):
+        if t['kind'] != 'complex' or not r.get('self_colliding'):
+            continue
+        key = _gait_key(t)
+        row = rows.setdefault(key, dict(n=key[0], alpha=key[1], delta=key[2], phi0=key[3],
+                                        crosses=bool(r.get('self_intersecting')), runs=0,
+                                        figures=[], frictions=[]))
+        row['runs'] += 1
+        row['figures'] += [f for f in t['figures'] if f not in row['figures']]
+        if t['friction'] not in row['frictions']:
+            row['frictions'].append(t['friction'])
+    return [rows[k] for k in sorted(rows)]
 
 
 def _delta_row(plan, fr, n, alpha, x, v):

@@ -1,6 +1,7 @@
 """Tests of ``snake-ros reproduce`` (snake_ros/reproduce/)."""
 
 import csv
+import io
 import math
 import os
 import re
@@ -8,11 +9,13 @@ import struct
 import subprocess
 import sys
 
+from geometry_helpers import dense_cycle
 import numpy as np
 import pytest
 
 from snake_ros import reproduce
 from snake_ros.cli import main as cli_main
+from snake_ros.reproduce import figures, report, runner, statistics
 
 PNG_SIGNATURE = b'\x89PNG\r\n\x1a\n'
 FIGURES = ('fig6', 'fig7', 'fig8', 'fig9', 'fig10')
@@ -113,6 +116,123 @@ def test_quick_report_verdicts(quick_dir):
     for r in sim[1:]:
         assert float(r[-1].rstrip(' %')) < 2.0
     assert '## Solver settings and convergence' in report
+
+
+# ---------------------------------------------------------------- self-intersecting gaits
+
+LINK = 0.14  # SnakeParams' default link length [m]
+WIDTH = 0.051  # the default body width [m] (CMU SEA Snake)
+PHASES = 3600
+
+
+def _dense(n, alpha, delta):
+    """Least non-adjacent link distance on a dense psi grid and how far above the true one.
+
+    A point of link j moves at most L alpha (j - i)(j - i + 1) / 2 per radian of psi in
+    the frame of link i (joints i .. j - 1, |dphi / dpsi| <= alpha), so the grid value is
+    at most that times half the grid spacing above the minimum over the cycle.
+    """
+    slack = LINK * abs(alpha) * (n - 1) * n / 2.0 * math.pi / PHASES
+    return dense_cycle(n, alpha, delta, L=LINK, phases=PHASES), slack
+
+
+def _check_flags(crosses, collides, dense, slack):
+    if crosses:
+        assert dense < 1e-12
+    else:
+        assert dense > 1e-12
+    if collides:
+        assert dense < WIDTH + slack
+    else:
+        assert dense >= WIDTH - 1e-6
+
+
+def _section(report_md, heading):
+    return report_md.split(heading, 1)[1].split('\n## ', 1)[0]
+
+
+def test_quick_self_intersecting(quick_dir):
+    """Issue 18: runs.csv marks the self-crossing gaits, and the report lists them.
+
+    Crossing is checked here on a dense psi grid with the closest points of the links.
+    """
+    _, rows = _read_csv(os.path.join(quick_dir, 'runs.csv'))
+    seen = {}
+    for row in rows:
+        if row['model'] != 'complex':
+            assert row['self_intersecting'] == '' and row['self_colliding'] == ''
+            continue
+        assert row['self_intersecting'] in ('0', '1') and row['self_colliding'] in ('0', '1')
+        assert float(row['phi0_rad']) == 0.0
+        n, alpha, delta = int(row['n_links']), float(row['alpha_rad']), float(row['delta_rad'])
+        # one gait, whatever the last bit of its angles (delta* on the Fig. 10 grid)
+        key = (n, round(math.degrees(alpha), 6), round(math.degrees(delta), 6))
+        if key not in seen:
+            seen[key] = _dense(n, alpha, delta)
+        _check_flags(row['self_intersecting'] == '1', row['self_colliding'] == '1', *seen[key])
+    crossing = {k for k, (d, _) in seen.items() if d < 1e-12}
+    # the quick sweep reaches 60 deg for N = 10, which crosses (issue 18)
+    assert (10, 60.0, round(math.degrees(reproduce.Plan().dstar[10]), 6)) in crossing
+    report_md = open(os.path.join(quick_dir, 'report.md')).read()
+    table = _table_rows(report_md, '## Self-intersecting gaits')
+    assert table[0][:3] == ['N', 'alpha [deg]', 'delta [deg]']
+    listed = {(int(r[0]), float(r[1]), float(r[2])) for r in table[1:]}
+    assert listed == {(n, a, round(d, 2)) for n, a, d in crossing}
+    gaits = len(seen)
+    assert f'{len(crossing)} of the {gaits} gaits swept' in _section(
+        report_md, '## Self-intersecting gaits')
+    assert f'crossing itself): {len(crossing)} of {gaits} ' in _section(
+        report_md, '## Verdicts in short')
+
+
+def _fake_results(tasks):
+    """Results of the runs without running them: the verdicts, vbar rising with alpha."""
+    return [dict(run_id=t['run_id'], average_velocity=1e-3 * (1.0 + t['alpha']),
+                 final_heading=0.0, path_velocity=0.1, wall_time_s=0.0,
+                 **runner.self_collision(t)) for t in tasks]
+
+
+def test_self_collision_in_report_and_figure():
+    """N = 10, the full alpha grid: 60 deg crosses, 50 deg only comes within the width.
+
+    The verdicts are checked against the dense grid; then the report's table and the
+    hollow markers of Fig. 7 must hold exactly the crossing amplitudes.
+    """
+    plan = reproduce.Plan(links=(10,), frictions=('viscous',), only=('fig7',))
+    tasks = reproduce.build_tasks(plan)
+    results = _fake_results(tasks)
+    crossing, near = [], []
+    for t, r in zip(tasks, results):
+        dense, slack = _dense(t['n_links'], t['alpha'], t['delta'])
+        _check_flags(r['self_intersecting'], r['self_colliding'], dense, slack)
+        if dense < 1e-12:
+            crossing.append(math.degrees(t['alpha']))
+        elif dense < WIDTH:
+            near.append(math.degrees(t['alpha']))
+    assert crossing == [pytest.approx(60.0)] and near == [pytest.approx(50.0)]
+    an = statistics.analyse(plan, tasks, results)
+    text = report.report_text(plan, an, len(tasks), 'in-process', 1.0, 1.0, 1.0)
+    table = _table_rows(text, '## Self-intersecting gaits')
+    assert [(r[0], float(r[1]), r[3], r[4], r[5]) for r in table[1:]] == [
+        ('10', pytest.approx(crossing[0]), '1', 'fig7', 'viscous')]
+    section = _section(text, '## Self-intersecting gaits')
+    assert re.search(r'1 more, N = 10 at alpha 50 deg, delta 24\.07 deg \(fig7\)', section)
+    fig = figures.plot_sweep(io.BytesIO(), plan, tasks, results, 'fig7')
+    (ax,) = fig.axes
+    hollow = [ln for ln in ax.lines if ln.get_markerfacecolor() == 'white']
+    assert len(hollow) == 1
+    assert list(hollow[0].get_xdata()) == pytest.approx(crossing)
+    assert ax.get_legend() is not None and figures.HOLLOW_LABEL in [
+        t.get_text() for t in ax.get_legend().get_texts()]
+    # without the marks nothing is hollow, and the report says none crosses
+    for r in results:
+        r.update(self_intersecting=False, self_colliding=False)
+    fig = figures.plot_sweep(io.BytesIO(), plan, tasks, results, 'fig7')
+    assert not [ln for ln in fig.axes[0].lines if ln.get_markerfacecolor() == 'white']
+    an = statistics.analyse(plan, tasks, results)
+    text = report.report_text(plan, an, len(tasks), 'in-process', 1.0, 1.0, 1.0)
+    assert f'0 of the {len(tasks)} gaits swept' in text
+    assert not _table_rows(text, '## Self-intersecting gaits')
 
 
 def test_bad_values_exit_2(capsys, tmp_path):
