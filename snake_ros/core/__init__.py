@@ -18,11 +18,14 @@ SI and radians (REP 103). The public API, importable from here::
   :class:`SimplifiedRun`, :func:`transient_time`;
 * the averaging analysis: :func:`k_delta` (26), :func:`optimal_delta`,
   :func:`predict` (28), :class:`Prediction`, :class:`UnstablePrediction`,
-  :func:`phi0_threshold` and :func:`stability_margin` (23);
+  :func:`phi0_threshold` and :func:`stability_margin` (23); where (28) holds:
+  :func:`validity_range`, :func:`validity_statement`;
+* gait periods and the averages over them (the demo's, the monitor's and analyze's):
+  :func:`gait_period`, :func:`last_periods`, :func:`window_average`,
+  :func:`last_period_average`, :func:`period_averages`;
 * gait and control: :func:`references` (9)-(11), :class:`Law`,
   :class:`PDGains`, :func:`compute_input`;
-* fitting c1..c4 of (7) to the complex model: :func:`fit_coefficients`,
-  :func:`period_averages`.
+* fitting c1..c4 of (7) to the complex model: :func:`fit_coefficients`.
 
 The modules are imported on first use of a name (PEP 562 ``__getattr__``), so
 that ``import snake_ros.core.params`` (the CLI's start, the config reader)
@@ -45,11 +48,14 @@ _EXPORTS = {
     'transient_time': 'simplified_run',
     'k_delta': 'averaging', 'optimal_delta': 'averaging', 'phi0_threshold': 'averaging',
     'predict': 'averaging', 'Prediction': 'averaging', 'stability_margin': 'averaging',
-    'UnstablePrediction': 'averaging',
+    'UnstablePrediction': 'averaging', 'validity_range': 'averaging',
+    'validity_statement': 'averaging',
     'Diverged': 'plant', 'Plant': 'plant',
     'compute_input': 'control', 'Law': 'control', 'PDGains': 'control',
     'references': 'gait',
-    'fit_coefficients': 'fitting', 'period_averages': 'fitting',
+    'fit_coefficients': 'fitting',
+    'gait_period': 'periods', 'last_period_average': 'periods', 'last_periods': 'periods',
+    'period_averages': 'periods', 'window_average': 'periods',
 }
 
 __all__ = sorted(_EXPORTS)

@@ -259,3 +259,137 @@ def predict_closed_form(n_links: int, gait: GaitParams,
     return (c1 * c2 * beta * kd / (2.0 * n * den),
             (n - 1) * c2 ** 2 * beta * kd * phi0 / (n ** 2 * den),
             c1 * c2 * c4 * beta * kd * phi0 / (2.0 * n * c3 * den))
+
+
+VALIDITY_TOLERANCE = 0.1
+"""Relative error of (28) against a measured average velocity within which it holds [-]."""
+
+
+def validity_range(alphas: ArrayLike, relative_errors: ArrayLike,
+                   tolerance: float = VALIDITY_TOLERANCE) -> dict:
+    """
+    Amplitude up to which a measured average velocity stays within ``tolerance`` of (28).
+
+    (28) is the small-amplitude limit of the averaging (23)-(27): its relative error
+    e(alpha) = v_measured / v_(28) - 1 vanishes as alpha -> 0 and grows as alpha^2 at
+    first (the velocity is even in alpha). Given e at the amplitudes of runs (those of
+    :func:`snake_ros.core.fitting.fit_coefficients`), the range ends where |e| first
+    exceeds ``tolerance``, interpolated linearly in alpha^2 between the last amplitude
+    within it and the first beyond it. Nothing is extrapolated: when |e| stays within
+    ``tolerance`` at every amplitude the bound is the largest one, as a lower bound.
+
+    Parameters
+    ----------
+    alphas : array_like, shape (k,)
+        Gait amplitudes of the runs [rad], > 0.
+    relative_errors : array_like, shape (k,)
+        v_measured / v_(28) - 1 at each [-] (inf or NaN: not within at any tolerance).
+    tolerance : float
+        The bound on |e| [-], > 0.
+
+    Returns
+    -------
+    dict
+        ``tolerance``; ``alpha_max`` [rad] (None when ``kind`` is 'none'); ``kind``:
+        'measured' (|e| crosses ``tolerance`` between two of the amplitudes),
+        'at_least' (within at every amplitude: alpha_max is the largest, the range may
+        go further) or 'none' (beyond already at the smallest amplitude);
+        ``alpha_min_run``, ``alpha_max_run`` [rad], the amplitudes' extent.
+
+    """
+    a = np.asarray(alphas, dtype=float)
+    e = np.abs(np.asarray(relative_errors, dtype=float))
+    if a.size == 0 or a.shape != e.shape or not np.all(np.isfinite(a) & (a > 0.0)):
+        raise ValueError('alphas must be finite amplitudes > 0, one per relative error')
+    if not (math.isfinite(tolerance) and tolerance > 0.0):
+        raise ValueError(f'tolerance must be a finite number > 0, got {tolerance!r}')
+    order = np.argsort(a)
+    a, e = a[order], np.where(np.isfinite(e[order]), e[order], np.inf)
+    out = dict(tolerance=float(tolerance), alpha_min_run=float(a[0]),
+               alpha_max_run=float(a[-1]))
+    beyond = np.nonzero(e > tolerance)[0]
+    if beyond.size == 0:
+        out.update(alpha_max=float(a[-1]), kind='at_least')
+    elif beyond[0] == 0:
+        out.update(alpha_max=None, kind='none')
+    else:
+        k = int(beyond[0])
+        a0, a1, e0, e1 = a[k - 1] ** 2, a[k] ** 2, e[k - 1], e[k]
+        frac = 0.0 if not math.isfinite(e1) else (tolerance - e0) / (e1 - e0)
+        out.update(alpha_max=float(math.sqrt(a0 + frac * (a1 - a0))), kind='measured')
+    return out
+
+
+def validity_statement(validity: dict | None, gait: GaitParams,
+                       unknown_reason: str = 'c1..c4 not fitted to this robot') -> dict:
+    """
+    Say plainly whether a gait is inside the range where (28) holds, for readouts.
+
+    Parameters
+    ----------
+    validity : dict or None
+        :func:`validity_range` of the robot's runs, with the ``omega`` and ``delta``
+        [rad/s, rad] they ran at when known; None when no such runs exist.
+    gait : GaitParams
+        The gait whose prediction is shown (alpha, omega, delta in rad, rad/s).
+    unknown_reason : str
+        Why the range is not known, for ``validity`` None.
+
+    Returns
+    -------
+    dict
+        ``status``: 'within', 'beyond', 'unmeasured' (beyond the largest amplitude of
+        runs that were all within), 'none' (within at no amplitude) or 'unknown';
+        ``alpha_max`` [rad] or None, ``alpha`` [rad], ``tolerance`` [-] and ``text``,
+        one sentence, e.g. "(28) holds within 10 % up to alpha ~ 7.7 deg for this
+        robot; this gait (alpha = 30 deg) is beyond it, so a gap to the measured speed
+        is expected".
+
+    """
+    alpha = float(gait.alpha)
+    deg = math.degrees(alpha)
+    out = dict(alpha=alpha, alpha_max=None, tolerance=None)
+    if not validity:
+        out.update(status='unknown', text='the range where (28) holds is not known '
+                   f'({unknown_reason})')
+        return out
+    tol = float(validity['tolerance'])
+    amax = validity.get('alpha_max')
+    out.update(alpha_max=amax, tolerance=tol)
+    pct = f'{100.0 * tol:.3g} %'
+    kind = validity['kind']
+    if kind == 'none':
+        status = 'none'
+        text = (f"(28) is not within {pct} of this robot's measured speed even at alpha = "
+                f'{math.degrees(validity["alpha_min_run"]):.3g} deg, the smallest amplitude '
+                'its fit ran (Proposition 1 does not describe this robot), so a gap to the '
+                'measured speed is expected at any amplitude')
+    else:
+        adeg = math.degrees(amax)
+        if kind == 'measured':
+            head = f'(28) holds within {pct} up to alpha \u2248 {adeg:.2g} deg for this robot'
+        else:
+            head = (f'(28) holds within {pct} up to at least alpha = {adeg:.3g} deg for this '
+                    'robot (the largest amplitude its fit ran)')
+        if alpha <= amax * (1.0 + 1e-9):
+            status = 'within'
+            text = (f'{head}; this gait (alpha = {deg:.3g} deg) is within it, so the measured '
+                    f'speed is expected within about {pct} of (28)')
+        elif kind == 'measured':
+            status = 'beyond'
+            text = (f'{head}; this gait (alpha = {deg:.3g} deg) is beyond it, so a gap to the '
+                    'measured speed is expected, not a fault')
+        else:
+            status = 'unmeasured'
+            text = (f'{head}; this gait (alpha = {deg:.3g} deg) is beyond what the fit '
+                    'measured, so (28) may be off here')
+    omega, delta = validity.get('omega'), validity.get('delta')
+    if omega is not None and delta is not None and (
+            abs(omega - gait.omega) > 0.01 * omega
+            or abs(delta - gait.delta) > math.radians(0.5)):
+        text += (f' (the range is from runs at omega {math.degrees(omega):.3g} deg/s, delta '
+                 f'{math.degrees(delta):.3g} deg; this gait runs at omega '
+                 f'{math.degrees(gait.omega):.3g} deg/s, delta {math.degrees(gait.delta):.3g} '
+                 'deg)')
+    out.update(status=status, text=text)
+    return out

@@ -1,11 +1,12 @@
 """
 Figures of merit of a gait: steady speed, power, cost of transport, peak torque.
 
-Definitions (issue 18; the demo, the monitor and ``analyze`` use the same ones):
+Definitions (issue 18):
 
-* the **gait period** is P = 2 pi / omega (:func:`gait_period`);
-* **the last k periods** of a record that ends at t_end are the window
-  [t_end - k P, t_end] (:func:`last_periods`);
+* the **gait period** is P = 2 pi / omega and **the last k periods** of a record that
+  ends at t_end are the window [t_end - k P, t_end]: :func:`gait_period` and
+  :func:`last_periods` of :mod:`snake_ros.core.periods`, the definitions the demo, the
+  monitor and ``snake-ros analyze`` use (re-exported here);
 * a **run** starts at rest and straight, as in Section VI (all theta = 0, CM at the
   origin, the gait (9)-(11) from t = 0 without a ramp, law (12) with the linearising
   law), and lasts 10 s plus two whole gait periods (:func:`run_duration`); the
@@ -60,6 +61,7 @@ from . import kernels
 from .gait import closed_loop_joints
 from .matrices import matrices
 from .params import ControllerGains, GaitParams, SnakeParams
+from .periods import gait_period, last_periods  # noqa: F401 - re-exported
 from .simulate import resolve_method
 
 SETTLE_TIME = 10.0
@@ -73,33 +75,6 @@ SAMPLES_PER_PERIOD = 48
 
 STICK_SLIP_STEP = 5e-3
 """Default largest step [s] of the stick-slip method (``snake-ros reproduce``'s)."""
-
-
-def gait_period(omega):
-    """Return the gait period P = 2 pi / omega [s] of a frequency omega [rad/s] > 0."""
-    omega = float(omega)
-    if not (math.isfinite(omega) and omega > 0.0):
-        raise ValueError(f'omega must be a finite number > 0, got {omega!r}')
-    return 2.0 * math.pi / omega
-
-
-def last_periods(t_end, omega, count=1):
-    """
-    Return the window (start, end) [s] of the last ``count`` gait periods before ``t_end``.
-
-    Parameters
-    ----------
-    t_end : float
-        End of the record [s].
-    omega : float
-        Gait frequency [rad/s].
-    count : int
-        Number of whole periods, >= 1.
-
-    """
-    if int(count) < 1:
-        raise ValueError(f'count must be >= 1, got {count!r}')
-    return float(t_end) - int(count) * gait_period(omega), float(t_end)
 
 
 def run_duration(omega, settle=SETTLE_TIME, periods=STEADY_PERIODS):

@@ -1,5 +1,9 @@
 """Gait figures of merit (snake_ros/core/metrics.py) against independent computations.
 
+Also the gait periods and their averages (core/periods.py, the one definition the demo,
+the monitor and analyze use) against motions whose averages are known in closed form,
+and the range where (28) holds (core/averaging.py) against runs that the fit did not use.
+
 The references: the plain numpy model integrated by ``solve_ivp`` with the torques of
 the numpy linearising law (``complex_model.linearizing_torques``) and (12); and the
 work-energy balance of the complex model (joint work = kinetic energy change +
@@ -16,9 +20,11 @@ from scipy.integrate import solve_ivp
 from snake_ros.core import complex_model as cm
 from snake_ros.core import kernels
 from snake_ros.core import metrics as M
+from snake_ros.core import periods
+from snake_ros.core.averaging import predict, validity_range, validity_statement
 from snake_ros.core.gait import law12, references
 from snake_ros.core.params import ControllerGains, GaitParams, SnakeParams
-from snake_ros.core.simulate import plain_closed_loop_rhs, reduced_to_full
+from snake_ros.core.simulate import plain_closed_loop_rhs, reduced_to_full, run_complex
 
 
 def test_period_and_windows():
@@ -37,6 +43,93 @@ def test_period_and_windows():
             M.gait_period(bad)
     with pytest.raises(ValueError, match='count'):
         M.last_periods(10.0, omega, 0)
+
+
+def _line_motion(t, v=(0.3, -0.1), h0=math.pi - 0.2, rate=0.4):
+    """A CM moving at the constant velocity v while the heading turns at ``rate``."""
+    t = np.asarray(t, float)
+    p = np.outer(t, v)
+    heading = h0 + rate * t
+    wrapped = np.angle(np.exp(1j * heading))  # jumps by 2 pi where it passes pi
+    return p, heading, wrapped
+
+
+def _expected(t, start, end, v=(0.3, -0.1), h0=math.pi - 0.2, rate=0.4):
+    """v_t, v_n, turn of :func:`_line_motion` over [start, end], written out."""
+    t = np.asarray(t, float)
+    hbar = float(np.mean(h0 + rate * t[(t >= start) & (t <= end)]))
+    c, s = math.cos(hbar), math.sin(hbar)
+    return c * v[0] + s * v[1], -s * v[0] + c * v[1], rate
+
+
+def test_last_period_is_the_window_before_the_end():
+    omega = 2.0 * math.pi / 1.5  # P = 1.5 s
+    t = np.arange(0.0, 4.0, 0.035)  # the window's ends fall between the samples
+    p, _, wrapped = _line_motion(t)
+    last = periods.last_period_average(t, p, np.unwrap(wrapped), omega)
+    assert last['t_end'] == t[-1] and last['t_start'] == pytest.approx(t[-1] - 1.5)
+    expected = _expected(t, t[-1] - 1.5, t[-1])
+    assert (last['v_t'], last['v_n'], last['turn_rate']) == pytest.approx(expected, rel=1e-9)
+    # two periods, and a record shorter than the window has none
+    two = periods.last_period_average(t, p, np.unwrap(wrapped), omega, count=2)
+    assert two['t_start'] == pytest.approx(t[-1] - 3.0)
+    short = t <= 1.4
+    assert periods.last_period_average(t[short], p[short], wrapped[short], omega) is None
+    # the consecutive periods tile [after, ...) with whole periods
+    rows = periods.period_averages(t, p, wrapped, omega, after=0.2)
+    np.testing.assert_allclose(rows[:, 0], [1.7, 3.2])
+    for end, v_t, v_n, turn in rows:
+        assert (v_t, v_n, turn) == pytest.approx(_expected(t, end - 1.5, end), rel=1e-9)
+    with pytest.raises(ValueError, match='not inside'):
+        periods.window_average(t, p, wrapped, -1.0, 1.0)
+
+
+def test_validity_range_interpolates_and_never_extrapolates():
+    alphas = np.radians([2.5, 5.0, 10.0])
+    # e = -b alpha^2 is linear in alpha^2: the crossing of 10 % is where b alpha^2 = 0.1
+    b = 4.0
+    r = validity_range(alphas, -b * alphas ** 2)
+    assert r['kind'] == 'measured'
+    assert r['alpha_max'] == pytest.approx(math.sqrt(0.1 / b), rel=1e-12)
+    r = validity_range(alphas, [0.01, -0.02, 0.05])
+    assert r['kind'] == 'at_least' and r['alpha_max'] == pytest.approx(alphas[-1])
+    r = validity_range(alphas, [0.3, float('inf'), 0.01])
+    assert r['kind'] == 'none' and r['alpha_max'] is None
+    with pytest.raises(ValueError):
+        validity_range(alphas, [0.1, 0.2])
+    gait = GaitParams(alpha=math.radians(30.0))
+    text = validity_statement(validity_range(alphas, -b * alphas ** 2), gait)
+    assert text['status'] == 'beyond'
+    assert text['text'].startswith('(28) holds within 10 % up to alpha \u2248 9.1 deg for this '
+                                   'robot; this gait (alpha = 30 deg) is beyond it, so a gap')
+    small = validity_statement(validity_range(alphas, -b * alphas ** 2),
+                               GaitParams(alpha=math.radians(5.0)))
+    assert small['status'] == 'within' and 'is within it' in small['text']
+    unknown = validity_statement(None, gait, 'c1..c4 given')
+    assert unknown['status'] == 'unknown' and 'not known (c1..c4 given)' in unknown['text']
+
+
+def test_fitted_range_holds_for_runs_the_fit_did_not_use():
+    """The fit's 10 % amplitude bound separates independent runs below and above it."""
+    from snake_ros.core.fitting import cycle_average, fit_coefficients
+    snake = SnakeParams()  # the paper's N = 10 viscous robot
+    coeffs, report = fit_coefficients(snake)
+    rng = report['validity']
+    assert rng['kind'] == 'measured'
+    amax = rng['alpha_max']
+    assert math.radians(2.5) < amax < math.radians(10.0)
+    errors = []
+    for factor in (0.85, 1.25):
+        gait = GaitParams(alpha=factor * amax, omega=rng['omega'], delta=rng['delta'])
+        run = run_complex(snake, gait, duration=40.0, n_samples=2001)
+        measured = cycle_average(run, 15.0)[0]
+        errors.append(measured / predict(snake.n_links, gait, coeffs, snake.mass).v_t - 1.0)
+    assert abs(errors[0]) < 0.1 < abs(errors[1]), errors
+    # (28) with the fitted ratio is the small-amplitude limit: at 1 deg within 1 %
+    gait = GaitParams(alpha=math.radians(1.0), omega=rng['omega'], delta=rng['delta'])
+    run = run_complex(snake, gait, duration=40.0, n_samples=2001)
+    v = cycle_average(run, 15.0)[0]
+    assert v == pytest.approx(predict(snake.n_links, gait, coeffs, snake.mass).v_t, rel=0.01)
 
 
 def _plain_figures(snake, gait, gains, samples_per_period=400):
