@@ -50,6 +50,22 @@ def _fmt(x, spec='.6g'):
     return 'n/a' if x is None else format(x, spec)
 
 
+def last_period_text(last):
+    """
+    One line of the last gait period's averages (the demo's and analyze's wording).
+
+    Parameters
+    ----------
+    last : dict
+        ``t_start``, ``t_end`` [s], ``v_t``, ``v_n`` [m/s], ``turn_rate`` [rad/s] of
+        :func:`snake_ros.core.periods.last_period_average`.
+
+    """
+    return (f'last gait period, t = {last["t_start"]:.4g} .. {last["t_end"]:.4g} s: v_t '
+            f'{last["v_t"]:.6g} m/s, v_n {last["v_n"]:.6g} m/s, turn {last["turn_rate"]:.6g} '
+            'rad/s')
+
+
 def summary_text(result):
     """Return the human-readable summary of an analysis result (several lines)."""
     lines = [f'file: {result.get("file", "?")}'
@@ -73,6 +89,9 @@ def summary_text(result):
         for r in result['periods']:
             lines.append(f'  period ending {r["t_end"]:8.4f} s: v_t {r["v_t"]:+.6f}  v_n '
                          f'{r["v_n"]:+.6f} m/s  turn {r["turn_rate"]:+.6f} rad/s')
+    last = result.get('last_period')
+    if last:
+        lines.append(last_period_text(last))
     te = result.get('tracking_error')
     if te:
         lines.append(f'tracking error after t = {result["after"]:.4g} s: max '
@@ -82,8 +101,13 @@ def summary_text(result):
     if pred.get('stable'):
         lines.append(f'prediction (28), {pred["coefficients_source"]}: v_t {pred["v_t"]:.6g} '
                      f'm/s, v_n {pred["v_n"]:.6g} m/s, v_theta {pred["v_theta"]:.6g} rad/s')
-        if pm:
+        if last:
+            lines.append(f'  measured (last period) / predicted v_t: {last["v_t"]:.6g} / '
+                         f'{pred["v_t"]:.6g} m/s')
+        elif pm:
             lines.append(f'  measured / predicted v_t: {pm["v_t"]:.6g} / {pred["v_t"]:.6g} m/s')
+        if pred.get('range'):
+            lines.append(f'  where (28) holds: {pred["range"]["text"]}')
     else:
         lines.append(f'no prediction: {pred.get("reason")} ({pred["coefficients_source"]})')
     mon = result.get('monitor_last')

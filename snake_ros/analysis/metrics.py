@@ -4,29 +4,35 @@ What a recorded run measured: the average velocity (30), per-period averages, tr
 :func:`analyze_file` reads a log and reports
 
 * the average velocity (30) vbar = |p(T) - p(0)| / T from ``cm_pose``;
-* per gait period (2 pi / omega, after the transient) the forward and normal
-  velocity v_t, v_n and the turning rate, computed by
-  :func:`snake_ros.core.fitting.period_averages`;
+* per gait period (2 pi / omega, consecutive from the end of the transient) the
+  forward and normal velocity v_t, v_n and the turning rate
+  (:func:`snake_ros.core.periods.period_averages`), and the same over **the last
+  period** [t_end - P, t_end] of the log (:func:`snake_ros.core.periods.last_period_average`,
+  the figure the demo prints and the live monitor's summary holds);
 * the joint tracking error (max and RMS over all joints after the transient),
   ``joint_states`` matched with ``joint_references`` by header stamp;
 * the prediction (28) (:func:`snake_ros.core.averaging.predict`) beside the
   measurement, with c1..c4 from the log's config metadata when it holds them,
   else the default :class:`~snake_ros.core.params.SimplifiedCoeffs` (the output
-  says which), or no prediction and the reason beyond the stability threshold.
+  says which), or no prediction and the reason beyond the stability threshold; and
+  the range where (28) holds for the robot, from the fit report the monitor stored
+  in the log (:func:`snake_ros.core.averaging.validity_statement`), or that it is not
+  known.
 
 Units: SI and radians.
 """
 
+import json
 import math
 import os
 
 import numpy as np
 
 from .logs import AnalysisError, config_number, load_log, NS
-from ..core.averaging import phi0_threshold, predict, UnstablePrediction
-from ..core.fitting import period_averages
+from ..core.averaging import phi0_threshold, predict, UnstablePrediction, validity_statement
 from ..core.guidance import settling
 from ..core.params import SimplifiedCoeffs
+from ..core.periods import gait_period, last_period_average, period_averages
 
 
 def _finite_or_none(x):
@@ -98,6 +104,34 @@ def _coefficients(config):
     return coeffs, f'{src} (c1..c4 from the log config metadata{extra})'
 
 
+def _fit_validity(config):
+    """Return the validity range of the monitor's fit report in the log metadata, or None."""
+    used, fit = config.get('coefficients'), config.get('coefficient_fit')
+    if isinstance(fit, str):
+        try:
+            fit = json.loads(fit)
+        except ValueError:
+            return None
+    if not isinstance(used, dict) or not isinstance(fit, dict):
+        return None
+    v = fit.get('validity')
+    if not isinstance(v, dict):
+        return None
+    try:  # YAML read the JSON text: numbers such as 1e-05 may have come back as strings
+        out = dict(kind=str(v['kind']), tolerance=float(v['tolerance']),
+                   alpha_min_run=float(v['alpha_min_run']),
+                   alpha_max_run=float(v['alpha_max_run']),
+                   alpha_max=None if v.get('alpha_max') is None else float(v['alpha_max']))
+        for key in ('omega', 'delta'):
+            out[key] = None if v.get(key) is None else float(v[key])
+    except (KeyError, TypeError, ValueError):
+        return None
+    if out['kind'] not in ('measured', 'at_least', 'none') or (
+            out['alpha_max'] is None) != (out['kind'] == 'none'):
+        return None
+    return out
+
+
 def _prediction(data):
     coeffs, source = _coefficients(data.config)
     out = dict(coefficients=coeffs.to_dict(), coefficients_source=source)
@@ -113,6 +147,14 @@ def _prediction(data):
         return out
     out.update(pred.to_dict())
     out['reason'] = None
+    validity = _fit_validity(data.config)
+    if validity is not None:
+        why = ''
+    elif data.config.get('coefficient_fit') not in (None, 'null'):
+        why = "the log's fit report has no range (recorded before the monitor measured it)"
+    else:
+        why = f'c1..c4 not fitted to this robot: {source}'
+    out['range'] = validity_statement(validity, data.gait, why)
     out['note'] = ('(28) is derived for the simplified model; alpha and phi0 [rad] are used as '
                    'given, so for the complex model it is as good as c1..c4')
     return out
@@ -178,12 +220,18 @@ def analyze_data(data, after=None, settle_threshold=0.05):
             out['period_mean'] = dict(v_t=float(m[0]), v_n=float(m[1]), turn_rate=float(m[2]))
         else:
             out['period_mean'] = None
-            data.notes.append(f'no complete gait period ({2 * math.pi / g.omega:.4g} s) '
+            data.notes.append(f'no complete gait period ({gait_period(g.omega):.4g} s) '
                               f'between t = {after:.4g} s and the end ({t[-1]:.4g} s)')
+        out['last_period'] = last_period_average(t, p, heading, g.omega)
+        last = out['last_period']
+        if last is not None and last['t_start'] < after - 1e-9:
+            data.notes.append(f'the last gait period begins at t = {last["t_start"]:.4g} s, '
+                              f"inside the controller's transient (before {after:.4g} s)")
     else:
         out['gait'] = None
         out['periods'] = []
         out['period_mean'] = None
+        out['last_period'] = None
     if data.phi is None:
         data.notes.append('no joint_states: tracking error skipped')
         out['tracking_error'] = None
@@ -233,10 +281,12 @@ def analyze_file(path, after=None, namespace=None):
     -------
     dict
         ``average_velocity`` (30) [m/s], ``periods`` (list of t_end, v_t, v_n,
-        turn_rate), ``period_mean``, ``tracking_error`` (max, rms, ...) or None,
-        ``prediction`` ((28) with ``coefficients_source``, or ``stable`` false
-        and ``reason``), ``gait`` (with ``source``), ``notes``, ``recovered`` and
-        the times, all SI and radians.
+        turn_rate), ``period_mean``, ``last_period`` (t_start, t_end, v_t, v_n,
+        turn_rate over [t_end - P, t_end], or None), ``tracking_error`` (max, rms,
+        ...) or None, ``prediction`` ((28) with ``coefficients_source`` and ``range``,
+        the statement of where (28) holds, or ``stable`` false and ``reason``),
+        ``gait`` (with ``source``), ``notes``, ``recovered`` and the times, all SI and
+        radians.
 
     Raises
     ------

@@ -6,7 +6,10 @@ on the default config (the paper's N = 10 robot, viscous friction, alpha 30
 deg, omega 70 deg/s, delta 24.1 deg), the monitor records every topic to MCAP,
 and the demo then prints measured against predicted velocity, checks the
 node set against the offline zero-order-hold run, and draws the analysis
-plots from the log.
+plots from the log. Its "last gait period" is the monitor's summary's, the window
+[T - P, T] of :mod:`snake_ros.core.periods`, which ``snake-ros analyze`` finds in
+the log too (the demo says so if the two differ); beside (28) it prints the range
+where (28) holds for this robot and whether the gait is inside it.
 """
 
 import datetime
@@ -17,6 +20,7 @@ import sys
 from .args import positive_float
 from ..core.averaging import k_delta, optimal_delta
 from ..core.config import default_config_path, load_parameters, params_from_mapping
+from ..core.periods import gait_period
 from ..core.simulate import run_complex, run_held
 
 
@@ -59,6 +63,7 @@ def run_demo(args):
     # matplotlib cost 1.1 s of CPU time to import)
     from .bringup import run_in_process
     from ..analysis import analyze_file, load_log, write_plots
+    from ..analysis.command import last_period_text
 
     stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
     run_dir = os.path.join(args.out, f'demo-{stamp}')
@@ -90,15 +95,22 @@ def run_demo(args):
     print(_line('offline run, same zero-order hold', f'{held.average_velocity():.6g} m/s '
                 f'(final CM {gap:.1e} m apart)'))
     if last:
-        print(_line(f'last gait period (t = {last["t"]:.3g} s): v_t, v_n, turn',
-                    f'{last["v_t"]:.4g} m/s, {last["v_n"]:.3g} m/s, '
-                    f'{last["turn_rate"]:.3g} rad/s'))
+        print('  ' + last_period_text(last))
+        logged_last = result.get('last_period') or {}
+        if not all(math.isclose(last[k], logged_last.get(k, math.nan), rel_tol=1e-9,
+                                abs_tol=1e-12) for k in ('t_start', 't_end', 'v_t')):
+            print(f'  (the log gives another last period: {logged_last or "none"})')
+    else:
+        print(_line('last gait period', f'none: the run is shorter than one period '
+                    f'({gait_period(gait.omega):.4g} s)'))
     if summary.get('prediction_valid'):
         print(_line(f'prediction (28), {summary["coefficients_source"]} c1..c4',
-                    f'v_t {summary["predicted_v_t"]:.4g} m/s (Proposition 1 fitted at small '
-                    'amplitude; its gap to the measurement is the departure at this alpha)'))
+                    f'v_t {summary["predicted_v_t"]:.4g} m/s'))
     else:
         print(_line('prediction (28)', 'none (beyond the stability threshold)'))
+    rng = summary.get('prediction_range')
+    if rng and summary.get('prediction_valid'):
+        print(f'  where (28) holds: {rng["text"]}')
     print(_line('real-time factor (lockstep, in-process)', f'{summary["real_time_factor"]:.3g}x'))
     print('wrote: ' + ', '.join([log] + plots))
     print(f'next: snake-ros analyze {log} --plots DIR | snake-ros render {log} -o snake.gif | '

@@ -4,10 +4,15 @@ monitor_node: measured average velocity against the averaging prediction (28).
 Measured, from ``cm_pose`` (sim-time stamps):
 
 * (30) since the first pose: vbar = |p(t) - p(t0)| / (t - t0) [m/s];
-* per gait period T = 2 pi / omega: the CM displacement over the period divided
-  by its duration, projected on the mean heading over the period (mean of the
-  unwrapped yaw samples): v_t (forward), v_n (normal) [m/s], and the turning
-  rate (change of heading / duration) [rad/s].
+* per gait period P = 2 pi / omega, consecutive from the first pose taken with a
+  gait known (``monitor/period``), and over **the last period** [t - P, t] of the
+  poses so far (the summary's ``last_period``, the diagnostics' ``period_*``): the CM
+  displacement over the window divided by its duration, projected on the mean heading
+  over the window (mean of the unwrapped yaw samples): v_t (forward), v_n (normal)
+  [m/s], and the turning rate (change of heading / duration) [rad/s]. These are
+  :mod:`snake_ros.core.periods` (``gait_period``, ``last_periods``,
+  ``window_average``) on the poses it keeps (the last period's), so ``snake-ros
+  analyze`` gives the same last period from a log of the same poses.
 
 Predicted: (28) via :func:`snake_ros.core.averaging.predict` for the gait
 on ``gait/parameters``. (28) is derived for the simplified model, whose c1..c4
@@ -19,6 +24,13 @@ start (:func:`snake_ros.core.fitting.fit_coefficients`, some 10 ms viscous,
 0.3 s Coulomb) and says so in its summary; ``given`` uses c1..c4 as set.
 Beyond the stability threshold (UnstablePrediction) the prediction is flagged
 invalid (NaN, valid = 0).
+
+Beside (28) the monitor states the range where it holds for this robot: with fitted
+c1..c4, the amplitude up to which the fit's own runs stay within 10 % of (28)
+(:func:`snake_ros.core.averaging.validity_range`, in the fit report), and whether the
+current gait is within it (:func:`snake_ros.core.averaging.validity_statement`: summary
+``prediction_range``, diagnostics ``prediction_range*``); with given c1..c4 the range is
+not known, and it says so.
 
 The monitor keeps no time source (it sets ``use_sim_time`` false): every time it
 uses is a message stamp, and its recorder gives messages without a stamp the
@@ -51,8 +63,9 @@ from std_msgs.msg import Float64, Float64MultiArray, String
 from . import parameters as P
 from .intra_process import IntraProcessMixin
 from .runner import failed_take_values, run
-from ..core.averaging import phi0_threshold, predict, UnstablePrediction
+from ..core.averaging import phi0_threshold, predict, UnstablePrediction, validity_statement
 from ..core.params import GaitParams
+from ..core.periods import gait_period, last_period_average, window_average
 from ..transport import convert, qos, wire
 
 
@@ -111,6 +124,7 @@ class MonitorNode(IntraProcessMixin, Node):
         self._gait = None
         self._gait_json = {}
         self._prediction = None
+        self._validity = None
         self._unstable = False
         self._changed_at = -math.inf
         self._sim = {}
@@ -140,7 +154,9 @@ class MonitorNode(IntraProcessMixin, Node):
         self._p = None
         self._yaw_prev = None
         self._yaw_u = 0.0
-        self._window = None  # (t_start, p_start, yaw_start, sum yaw, count)
+        # (t, x, y, unwrapped yaw) back to the newest pose at or before t - P
+        self._poses = collections.deque()
+        self._period_start = None  # start of the current consecutive period [s]
         self._last_avg_pub = -math.inf
         self.periods = []
         self.average_velocity = math.nan
@@ -281,6 +297,11 @@ class MonitorNode(IntraProcessMixin, Node):
         if self._gait is None:
             return
         n = self._n_links()
+        fit = self._fit_report
+        self._validity = validity_statement(
+            fit.get('validity') if fit else None, self._gait,
+            'c1..c4 given, not fitted to this robot' if fit is None else
+            'the fit report has no range')
         try:
             pred = predict(n, self._gait, self._coeffs, self._values['mass'])
             self._prediction = pred
@@ -320,39 +341,74 @@ class MonitorNode(IntraProcessMixin, Node):
             self._yaw_u += convert.wrap_angle(yaw - self._yaw_prev)
         self._yaw_prev = yaw
         self._t, self._p = t, p
+        poses = self._poses
+        poses.append((t, x, y, self._yaw_u))
         if self._t0 is None:
             self._t0, self._p0 = t, p
-            self._window = (t, p, self._yaw_u, self._yaw_u, 1)
+        else:
+            self.average_velocity = (math.hypot(p[0] - self._p0[0], p[1] - self._p0[1])
+                                     / (t - self._t0))
+            if t - self._last_avg_pub >= self._values['publish_period']:
+                self._last_avg_pub = t
+                self._pub_avg.publish(Float64(data=self.average_velocity))
+        if self._gait is None:
+            while len(poses) > 1:  # no period to keep poses for
+                poses.popleft()
             return
-        self.average_velocity = math.hypot(p[0] - self._p0[0], p[1] - self._p0[1]) / (t - self._t0)
-        if t - self._last_avg_pub >= self._values['publish_period']:
-            self._last_avg_pub = t
-            self._pub_avg.publish(Float64(data=self.average_velocity))
-        ts, ps, ys, ysum, count = self._window
-        ysum, count = ysum + self._yaw_u, count + 1
-        self._window = (ts, ps, ys, ysum, count)
-        if self._gait is not None:
-            period = 2.0 * math.pi / self._gait.omega
-            if t - ts >= period - 1e-9:
-                self._close_period(t, p, ts, ps, ys, ysum / count)
-                self._window = (t, p, self._yaw_u, self._yaw_u, 1)
+        period = gait_period(self._gait.omega)
+        if self._period_start is None:
+            self._period_start = t
+        start = self._period_start
+        if t >= start + period - 1e-9:
+            if poses[0][0] <= start + 1e-9:  # else not kept (the period grew)
+                self._close_period(start, start + period)
+                start += period
+            if poses[0][0] > start + 1e-9 or t >= start + period - 1e-9:
+                start = t  # a gap of a period or more without poses: start afresh
+            self._period_start = start
+        horizon = t - period
+        while len(poses) > 1 and poses[1][0] <= horizon:
+            poses.popleft()
 
-    def _close_period(self, t, p, ts, ps, ys, mean_heading):
-        dt = t - ts
-        d = ((p[0] - ps[0]) / dt, (p[1] - ps[1]) / dt)
-        c, s = math.cos(mean_heading), math.sin(mean_heading)
-        v_t, v_n = c * d[0] + s * d[1], -s * d[0] + c * d[1]
-        turn = (self._yaw_u - ys) / dt
-        period = 2.0 * math.pi / self._gait.omega
-        changed = self._changed_at > ts - (self._values['gait_change_periods'] - 1) * period
-        self.periods.append(dict(t=t, v_t=v_t, v_n=v_n, turn_rate=turn, gait_changed=changed))
-        self._pub_period.publish(convert.float_array_msg([t, v_t, v_n, turn]))
+    def _pose_arrays(self):
+        """Return the kept poses as sequences: t (k,), p (k, 2), unwrapped heading (k,)."""
+        t, x, y, yaw = zip(*self._poses)
+        return t, list(zip(x, y)), yaw
+
+    def _close_period(self, start, end):
+        t, p, yaw = self._pose_arrays()
+        v_t, v_n, turn = window_average(t, p, yaw, start, end)
+        period = gait_period(self._gait.omega)
+        changed = self._changed_at > start - (self._values['gait_change_periods'] - 1) * period
+        self.periods.append(dict(t_start=start, t_end=end, v_t=v_t, v_n=v_n, turn_rate=turn,
+                                 gait_changed=changed))
+        self._pub_period.publish(convert.float_array_msg([end, v_t, v_n, turn]))
         self._publish_diagnostics()
+
+    def last_period(self):
+        """
+        Return the average over the last gait period [t - P, t] of the poses so far, or {}.
+
+        :func:`snake_ros.core.periods.last_period_average` of the kept poses (``t_start``,
+        ``t_end`` [s], ``v_t``, ``v_n`` [m/s], ``turn_rate`` [rad/s]) with
+        ``gait_changed``: the gait changed within ``gait_change_periods`` periods of its
+        end. Empty before a whole period or a gait.
+        """
+        if self._gait is None or len(self._poses) < 2:
+            return {}
+        t, p, yaw = self._pose_arrays()
+        last = last_period_average(t, p, yaw, self._gait.omega)
+        if last is None:
+            return {}
+        period = gait_period(self._gait.omega)
+        last['gait_changed'] = bool(
+            self._changed_at > last['t_end'] - self._values['gait_change_periods'] * period)
+        return last
 
     def summary(self):
         """Measured vs predicted, as a plain dict (units: s, m/s, rad/s)."""
         pred = self._prediction
-        last = self.periods[-1] if self.periods else {}
+        last = self.last_period()
         dur = (self._t - self._t0) if self._t0 is not None else 0.0
         return dict(
             duration=dur, average_velocity=self.average_velocity,
@@ -361,6 +417,7 @@ class MonitorNode(IntraProcessMixin, Node):
             predicted_v_n=pred.v_n if pred else math.nan,
             predicted_v_theta=pred.v_theta if pred else math.nan,
             prediction_valid=pred is not None,
+            prediction_range=dict(self._validity) if self._validity else None,
             coefficients_source=self.coefficients_label(),
             coefficients=self._coeffs.to_dict(),
             periods=len(self.periods), last_period=last,
@@ -380,12 +437,19 @@ class MonitorNode(IntraProcessMixin, Node):
         level = DiagnosticStatus.WARN if (unstable or s['gait_changed_recently']) else \
             DiagnosticStatus.OK
         n = self._n_links()
+        rng = s['prediction_range'] or {}
         values = dict(
-            average_velocity=s['average_velocity'], period_v_t=last.get('v_t', math.nan),
+            average_velocity=s['average_velocity'],
+            period_t_start=last.get('t_start', math.nan),
+            period_t_end=last.get('t_end', math.nan), period_v_t=last.get('v_t', math.nan),
             period_v_n=last.get('v_n', math.nan),
             period_turn_rate=last.get('turn_rate', math.nan),
             predicted_v_t=s['predicted_v_t'], predicted_v_n=s['predicted_v_n'],
             predicted_v_theta=s['predicted_v_theta'], prediction_valid=s['prediction_valid'],
+            prediction_range_status=rng.get('status', 'unknown'),
+            prediction_range_alpha_max=(math.nan if rng.get('alpha_max') is None
+                                        else rng['alpha_max']),
+            prediction_range=rng.get('text', ''),
             unstable_prediction=unstable, phi0_threshold=phi0_threshold(n, self._coeffs),
             gait_changed_recently=s['gait_changed_recently'],
             coefficients_source=s['coefficients_source'],
@@ -412,7 +476,8 @@ class MonitorNode(IntraProcessMixin, Node):
                 f'{s["predicted_v_t"]:.6g} m/s ({s["coefficients_source"]} c1..c4'
                 f'{"" if s["prediction_valid"] else ", invalid"}), {s["periods"]} periods, '
                 f'rejected commands {s["rejected_commands"]}, rejected gait inputs '
-                f'{s["rejected_gait_inputs"]}')
+                f'{s["rejected_gait_inputs"]}'
+                + (f'; {s["prediction_range"]["text"]}' if s['prediction_range'] else ''))
 
     def on_exit(self):
         """Log the summary and close the recorder (called once at shutdown)."""

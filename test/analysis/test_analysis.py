@@ -18,10 +18,11 @@ from repo_paths import REPO
 
 from snake_ros import analysis
 from snake_ros.core import complex_model as cm
-from snake_ros.core.averaging import predict
+from snake_ros.core.averaging import predict, validity_range
 from snake_ros.core.fitting import period_averages
 from snake_ros.core.gait import references
 from snake_ros.core.params import GaitParams, SimplifiedCoeffs, SnakeParams
+from snake_ros.core.periods import last_period_average
 from snake_ros.core.simulate import run_held
 from snake_ros.recording.writer import McapBagWriter
 import yaml
@@ -101,7 +102,7 @@ def _messages(result, k, ns, gait):
 
 
 def write_log(path, result, namespace='', skip=(), config=True, gait_topic=True,
-              chunk_size=64 * 1024, ref_points=1):
+              chunk_size=64 * 1024, ref_points=1, metadata=None):
     """
     Serialize ``result`` (a complex-model run_held RunResult) into an MCAP log.
 
@@ -116,6 +117,7 @@ def write_log(path, result, namespace='', skip=(), config=True, gait_topic=True,
                   phase_shift=gait.delta, offset=gait.phi0, kp=20.0, kd=5.0, **COEFFS)
     meta = {'config_yaml': yaml.safe_dump({'/**': {'ros__parameters': values}})} if config \
         else {}
+    meta.update(metadata or {})
     ns_prefix = namespace.rstrip('/')
     with McapBagWriter(path, snake_ros_metadata=meta, chunk_size=chunk_size) as w:
         def put(suffix, type_name, msg, ns):
@@ -197,6 +199,17 @@ def test_analysis_matches_the_run(run, log):
     assert pred['stable'] and pred['v_t'] == pytest.approx(expected.v_t)
     assert 'log config' in pred['coefficients_source']
     assert res['link_length']['value'] == pytest.approx(SNAKE.link_length)
+    # the last gait period [T - P, T] (the demo's and the monitor's), from the log as from
+    # the run's own arrays
+    last = res['last_period']
+    period = 2.0 * math.pi / GAIT.omega
+    assert last['t_end'] == pytest.approx(DURATION) and last['t_start'] == pytest.approx(
+        DURATION - period)
+    direct = last_period_average(run.t, run.p, np.unwrap(run.heading), GAIT.omega)
+    for key in ('v_t', 'v_n', 'turn_rate'):
+        assert last[key] == pytest.approx(direct[key], rel=1e-9, abs=1e-12)
+    # given c1..c4: where (28) holds is not known, and analyze says so
+    assert pred['range']['status'] == 'unknown' and 'not known' in pred['range']['text']
 
 
 def test_references_of_several_points_a_message(run, log, tmp_path):
@@ -234,6 +247,32 @@ def test_without_config_defaults_and_identified_gait(run, tmp_path):
     data = analysis.load_log(path2, need_links=True)
     assert data.link_length_source == 'distances between link CMs'
     assert data.link_length == pytest.approx(SNAKE.link_length, rel=1e-9)
+
+
+def test_range_of_28_from_the_monitors_fit_report(run, tmp_path):
+    """The monitor's fit report in the metadata: analyze states the range beside (28)."""
+    alphas = np.radians([2.5, 5.0, 10.0])
+    validity = dict(validity_range(alphas, -4.0 * alphas ** 2), omega=GAIT.omega,
+                    delta=GAIT.delta)
+    fit = dict(c2_over_c1=COEFFS['c2'] / COEFFS['c1'], validity=validity)
+    path = write_log(str(tmp_path / 'fit.mcap'), run, metadata=dict(
+        coefficients=json.dumps(COEFFS), coefficients_source='fitted',
+        coefficient_fit=json.dumps(fit)))
+    res = analysis.analyze_file(path)
+    rng = res['prediction']['range']
+    assert rng['status'] == 'beyond'
+    assert rng['alpha_max'] == pytest.approx(math.sqrt(0.1 / 4.0), rel=1e-9)
+    text = analysis.summary_text(dict(res, file='fit.mcap'))
+    assert ('where (28) holds: (28) holds within 10 % up to alpha \u2248 9.1 deg for this '
+            'robot; this gait (alpha = 30 deg) is beyond it, so a gap to the measured speed '
+            'is expected') in text
+    assert 'measured (last period) / predicted v_t' in text
+    # a fit report from before the range was measured: not known, and why
+    del fit['validity']
+    path = write_log(str(tmp_path / 'old.mcap'), run, metadata=dict(
+        coefficients=json.dumps(COEFFS), coefficient_fit=json.dumps(fit)))
+    rng = analysis.analyze_file(path)['prediction']['range']
+    assert rng['status'] == 'unknown' and 'recorded before' in rng['text']
 
 
 def test_unstable_prediction_is_reported(tmp_path):

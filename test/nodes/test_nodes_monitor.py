@@ -1,15 +1,24 @@
-"""monitor_node: rejected poses keep the state, a restart never overwrites, topic selection."""
+"""monitor_node: rejected poses keep the state, a restart never overwrites, topic selection.
+
+Its last gait period and consecutive periods against a motion whose averages are known,
+the same last period as ``snake-ros analyze`` finds in its log, and the range where (28)
+holds beside the prediction.
+"""
 
 import hashlib
 import math
 
+from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import PoseStamped
+import numpy as np
+import pytest
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from ros_helpers import destroy, Probe, spin_until, wait_matched
 from snake_ros.nodes.monitor_node import MonitorNode
 from snake_ros.recording import BagReader
 from snake_ros.transport import convert, qos
+from std_msgs.msg import String
 
 
 def _pose(t, x, y, yaw=0.0):
@@ -159,3 +168,111 @@ def test_bringup_gates_on_the_recorder_only_when_it_records_cm_pose(domain_id, t
     with BagReader(str(path)) as reader:
         counts = reader.counts()
     assert '/cm_pose' not in counts and counts['/model_state'] >= 50, counts
+
+
+def _gait_msg(alpha, omega, delta=0.42, n_links=10):
+    return convert.json_msg(dict(amplitude=alpha, frequency=omega, phase_shift=delta,
+                                 offset=0.0, n_links=n_links))
+
+
+def test_last_period_and_periods_are_the_core_windows(ros_context):
+    """Poses of a known motion: the last period [t - P, t] and whole periods from t0."""
+    mon = MonitorNode(context=ros_context, parameter_overrides=[
+        Parameter('coefficients_source', value='given')])
+    probe = Probe(ros_context)
+    pub = probe.publisher(PoseStamped, 'cm_pose', qos.STATE)
+    gait_pub = probe.publisher(String, 'gait/parameters', qos.LATCHED)
+    diags = probe.listen(DiagnosticArray, 'diagnostics', qos.STATE)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(mon)
+    ex.add_node(probe)
+    period, v, h0, rate = 1.5, (0.3, -0.1), math.pi - 0.2, 0.4
+    t = np.round(np.arange(0.0, 4.0, 0.035), 9)  # period ends fall between the samples
+    try:
+        assert wait_matched(ex, pub) and wait_matched(ex, gait_pub)
+        gait_pub.publish(_gait_msg(0.3, 2.0 * math.pi / period))
+        assert spin_until(ex, lambda: mon._gait is not None)
+        for ti in t:  # constant velocity, heading through pi (a wrap in the quaternions)
+            pub.publish(_pose(ti, v[0] * ti, v[1] * ti, yaw=h0 + rate * ti))
+            spin_until(ex, lambda: mon.summary()['duration'] >= ti - 1e-9, 5.0)
+        assert mon.summary()['duration'] == pytest.approx(t[-1])
+
+        def expected(start, end):
+            hbar = float(np.mean(h0 + rate * t[(t >= start - 1e-9) & (t <= end + 1e-9)]))
+            c, s = math.cos(hbar), math.sin(hbar)
+            return c * v[0] + s * v[1], -s * v[0] + c * v[1], rate
+
+        last = mon.summary()['last_period']
+        assert last['t_end'] == pytest.approx(t[-1]) and last['t_start'] == pytest.approx(
+            t[-1] - period)
+        assert (last['v_t'], last['v_n'], last['turn_rate']) == pytest.approx(
+            expected(last['t_start'], last['t_end']), rel=1e-9)
+        # whole periods from the first pose, exactly P long
+        np.testing.assert_allclose([(r['t_start'], r['t_end']) for r in mon.periods],
+                                   [(0.0, 1.5), (1.5, 3.0)], rtol=0, atol=1e-12)
+        for r in mon.periods:
+            assert (r['v_t'], r['v_n'], r['turn_rate']) == pytest.approx(
+                expected(r['t_start'], r['t_end']), rel=1e-9)
+        assert len(mon._poses) <= period / 0.035 + 2  # only the last period is kept
+        # with given c1..c4 the range where (28) holds is not known, and it says so
+        rng = mon.summary()['prediction_range']
+        assert rng['status'] == 'unknown' and 'not known' in rng['text']
+        assert spin_until(ex, lambda: len(diags) >= 2)
+        values = {kv.key: kv.value for kv in diags[-1].status[0].values}
+        assert values['prediction_range_status'] == 'unknown'
+        # published as the second period closes, at the first pose past 3 s: its last period
+        t_close = t[t >= 3.0][0]
+        assert float(values['period_t_end']) == pytest.approx(t_close)
+        assert float(values['period_t_start']) == pytest.approx(t_close - period)
+        assert 'not known' in values['prediction_range']
+    finally:
+        destroy(ex, [mon, probe])
+
+
+def test_range_of_28_beside_the_fitted_prediction(ros_context):
+    """Fitted c1..c4 for the paper's robot: 30 deg is beyond where (28) holds, 3 deg not."""
+    mon = MonitorNode(context=ros_context)  # coefficients_source fit, the N = 10 robot
+    probe = Probe(ros_context)
+    gait_pub = probe.publisher(String, 'gait/parameters', qos.LATCHED)
+    ex = SingleThreadedExecutor(context=ros_context)
+    ex.add_node(mon)
+    ex.add_node(probe)
+    omega, delta = math.radians(70.0), 0.42009515036395406
+    try:
+        assert wait_matched(ex, gait_pub)
+        gait_pub.publish(_gait_msg(math.radians(30.0), omega, delta))
+        assert spin_until(ex, lambda: mon._gait is not None)
+        s = mon.summary()
+        rng = s['prediction_range']
+        assert s['coefficients_source'] == 'fitted' and s['prediction_valid']
+        assert rng['status'] == 'beyond'
+        assert math.radians(2.5) < rng['alpha_max'] < math.radians(10.0)
+        assert rng['text'].startswith('(28) holds within 10 % up to alpha \u2248 ')
+        assert 'this gait (alpha = 30 deg) is beyond it, so a gap to the measured speed is ' \
+            'expected' in rng['text']
+        assert rng['text'] in mon.summary_line()
+        gait_pub.publish(_gait_msg(math.radians(3.0), omega, delta))
+        assert spin_until(ex, lambda: mon.summary()['prediction_range']['status'] == 'within')
+        assert 'this gait (alpha = 3 deg) is within it' in mon.summary()['prediction_range'][
+            'text']
+    finally:
+        destroy(ex, [mon, probe])
+
+
+def test_same_last_period_as_analyze_of_its_log(domain_id, tmp_path):
+    """The node set's run: the monitor's last period is the one analyze finds in the log."""
+    from snake_ros.analysis import analyze_file
+    from snake_ros.cli.bringup import run_in_process
+    path = tmp_path / 'run.mcap'
+    omega = math.radians(200.0)  # P = 1.8 s: one whole period and the last in 2.5 s
+    summary = run_in_process(duration=2.5, domain_id=domain_id, timeout=120, node_params={
+        'gait_node': dict(frequency=omega),
+        'monitor_node': dict(coefficients_source='given', record=True,
+                             record_path=str(path))})
+    assert summary['sim']['finished'], summary['sim']
+    live = summary['last_period']
+    logged = analyze_file(str(path))['last_period']
+    assert live['t_start'] == pytest.approx(2.5 - 2.0 * math.pi / omega, abs=1e-9)
+    for key in ('t_start', 't_end', 'v_t', 'v_n', 'turn_rate'):
+        assert logged[key] == pytest.approx(live[key], rel=1e-9, abs=1e-12), key
+    assert live['v_t'] > 0.01  # it crawls: the comparison is not of zeros
