@@ -73,7 +73,8 @@ class Plan:
         return 30.0 if n <= 10 else 20.0
 
     def alpha_max_deg(self, n):
-        """Return the largest alpha [deg]: 60, or 40 for N > 10, the paper's Fig. 7 ranges.
+        """
+        Return the largest alpha [deg]: 60, or 40 for N > 10, the paper's Fig. 7 ranges.
 
         The paper cut the N = 20 range at 40 deg for head-tail collision; the reference
         shape of the N = 20 robot (delta = 11.7 deg) already crosses itself from 30 deg,
