@@ -4,10 +4,10 @@ Usage: ``python benchmarks/bench_transport.py [--rounds R] [--number K]``.
 
 * Per loop message (N = 10 links): the constructor-free builder of
   ``snake_ros.transport._fast_msgs`` against its twin with the generated constructors
-  (``convert.PUBLIC_BUILDERS``), the same arguments and the same message, in R
+  (``messages.PUBLIC_BUILDERS``), the same arguments and the same message, in R
   interleaved rounds of K calls each; the median time per call of each and their ratio.
-* The simulator's four outputs as bytes: ``wire.ComplexOutputs.encode`` against the four
-  ``wire`` encoders from ``Plant.measure``.
+* The simulator's four outputs as bytes: ``encode.ComplexOutputs.encode`` against the four
+  encoders of ``encode`` from ``Plant.measure``.
 """
 
 import argparse
@@ -19,21 +19,21 @@ import numpy as np
 
 from snake_ros.core.params import SnakeParams
 from snake_ros.core.plant import Plant
-from snake_ros.transport import _fast_msgs, convert, wire
+from snake_ros.transport import _fast_msgs, encode, fields, messages
 
 
 def builder_cases(n=10, horizon=50):
     """(label, name, arguments) of each builder timed, for N = ``n`` links."""
     rng = np.random.default_rng(1)
     nj = n - 1
-    names = convert.joint_names(nj)
+    names = fields.joint_names(nj)
     phi = rng.normal(size=nj)
     one = tuple(np.atleast_2d(rng.normal(size=nj)) for _ in range(3))
     many = tuple(rng.normal(size=(horizon, nj)) for _ in range(3))
-    poses = [convert.PUBLIC_BUILDERS['planar_pose'](*p) for p in convert.link_pose_values(
+    poses = [messages.PUBLIC_BUILDERS['planar_pose'](*p) for p in fields.link_pose_values(
         rng.normal(size=(n, 2)), rng.normal(size=n))]
-    pose = convert.PUBLIC_BUILDERS['planar_pose'](1.0, 2.0, 0.1, 0.99)
-    twist = convert.PUBLIC_BUILDERS['planar_twist'](1.0, 2.0, 0.3)
+    pose = messages.PUBLIC_BUILDERS['planar_pose'](1.0, 2.0, 0.1, 0.99)
+    twist = messages.PUBLIC_BUILDERS['planar_twist'](1.0, 2.0, 0.3)
     return [
         ('Clock', 'clock', (1_500_000_001,)),
         (f'JointState ({nj} joints)', 'joint_state', (5, '', names, phi, phi, phi)),
@@ -58,7 +58,7 @@ def time_builders(rounds, number):
     times = {label: ([], []) for label, _, _ in cases}
     for _ in range(rounds):
         for label, name, args in cases:
-            fast, public = _fast_msgs.FAST[name], convert.PUBLIC_BUILDERS[name]
+            fast, public = _fast_msgs.FAST[name], messages.PUBLIC_BUILDERS[name]
             assert _fast_msgs.same_build(fast(*args), public(*args)), label
             k = max(1, number // (20 if 'points' in label else 1))
             times[label][0].append(per_call(fast, args, k))
@@ -73,20 +73,20 @@ def time_builders(rounds, number):
 
 
 def time_outputs(rounds, number, n=10):
-    """Print ComplexOutputs.encode against the four wire encoders of Plant.measure."""
+    """Print ComplexOutputs.encode against the four encoders of Plant.measure."""
     snake = SnakeParams(n_links=n)
     plant = Plant(snake)
     x = np.random.default_rng(2).normal(size=plant.state_size)
     u = np.ones(n - 1)
-    outputs = wire.ComplexOutputs(n, snake.half_length, 'world')
+    outputs = encode.ComplexOutputs(n, snake.half_length, 'world')
 
     def separate():
         m = plant.measure(x)
-        return (wire.joint_state(5, m['phi'], m['phidot'], u),
-                wire.pose(5, 'world', m['cm'][0], m['cm'][1], m['heading']),
-                wire.twist(5, 'world', m['cm_velocity'][0], m['cm_velocity'][1],
-                           m['turn_rate']),
-                wire.pose_array(5, 'world', m['link_positions'], m['theta']))
+        return (encode.joint_state(5, m['phi'], m['phidot'], u),
+                encode.pose(5, 'world', m['cm'][0], m['cm'][1], m['heading']),
+                encode.twist(5, 'world', m['cm_velocity'][0], m['cm_velocity'][1],
+                             m['turn_rate']),
+                encode.pose_array(5, 'world', m['link_positions'], m['theta']))
 
     assert outputs.encode(5, x, u) == separate()
     fused, apart = [], []

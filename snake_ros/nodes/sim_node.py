@@ -42,7 +42,7 @@ from .intra_process import IntraProcessMixin
 from .runner import failed_take_values, run
 from ..core import kernels
 from ..core.plant import Diverged, Plant
-from ..transport import convert, qos, wire
+from ..transport import convert, encode, qos, wire
 
 EXIT_DIVERGED = 2
 OUTPUT_RECHECK = 0.2  # wall time [s] between two reads of the outputs' subscriber counts
@@ -205,7 +205,7 @@ class SimNode(IntraProcessMixin, Node):
             # only cm_pose is listened to (the bringup without recording): CM and mean heading
             self._publish_pose(ns, self._output_codecs[1])
         elif outputs and self._fused:
-            # the outputs as bytes from two compiled passes (wire.ComplexOutputs); cm_pose as
+            # the outputs as bytes from two compiled passes (encode.ComplexOutputs); cm_pose as
             # an object if a node of this process takes it so
             pubs = (self._pub_joints, self._pub_pose, self._pub_twist, self._pub_links)
             pose_form = self._output_codecs[1]
@@ -260,10 +260,10 @@ class SimNode(IntraProcessMixin, Node):
         return self._listeners
 
     def _complex_outputs(self):
-        """Return the wire.ComplexOutputs of this robot and the current frame_id."""
+        """Return the encode.ComplexOutputs of this robot and the current frame_id."""
         if self._encoder is None or self._encoder.frame_id != self._frame:
-            self._encoder = wire.ComplexOutputs(self._snake.n_links, self._snake.half_length,
-                                                self._frame)
+            self._encoder = encode.ComplexOutputs(self._snake.n_links, self._snake.half_length,
+                                                  self._frame)
         return self._encoder
 
     def _publish_diagnostics(self):

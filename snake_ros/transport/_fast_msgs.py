@@ -31,7 +31,7 @@ The others are built every control period on the intra-process bus, which hands
 message objects to its subscribers.
 
 Each builder has a twin with the same signature built with the generated
-constructors, in :data:`snake_ros.transport.convert.PUBLIC_BUILDERS`. :func:`choose`
+constructors, in :data:`snake_ros.transport.messages.PUBLIC_BUILDERS`. :func:`choose`
 uses the builder here only if every message class it fills has exactly the slots it
 fills (the fields, and ``_check_fields`` where the generator has it, as on Jazzy and
 Kilted) and it builds what the twin builds, equal and with the same type in every

@@ -11,7 +11,7 @@ writes the same bytes directly for the types published every control period
 calls ``serialize_message`` for every other type. The same layouts from field
 values (``encode_clock``, ``encode_joint_state``, ``encode_trajectory``,
 ``encode_pose_stamped``, ``encode_twist_stamped``, ``encode_pose_array``) are what
-the nodes publish on the middleware (:mod:`snake_ros.transport.wire`). Padding
+the nodes publish on the middleware (:mod:`snake_ros.transport.encode`). Padding
 bytes are zero here; Fast CDR leaves them uninitialised (they differ from call to call), and
 ``serialize_message`` returns a buffer of rmw's estimated size, which can end in
 a few bytes that are no part of the message: the two agree on every byte of the
@@ -167,7 +167,7 @@ def _header(sec, nanosec, frame_id):
     return [ENCAPSULATION, _pack_stamp(sec, nanosec), block], 8 + len(block)
 
 
-# --- encoders from field values (also used by snake_ros.transport.wire) ----------------
+# --- encoders from field values (used by snake_ros.transport.encode) -------------------
 
 def encode_clock(sec: int, nanosec: int) -> bytes:
     """

@@ -4,14 +4,15 @@ The simulator's outputs in ROS field order: one compiled pass over a measurement
 :func:`output_values` writes every double of the simulator's four output messages
 (``joint_states``, ``cm_pose``, ``cm_velocity``, ``link_poses``) in the order the
 messages hold them, from the sensor measurement of a complex-model state
-(:func:`snake_ros.core.kernels.measure_complex`); :class:`snake_ros.transport.wire.ComplexOutputs`
-puts the fixed bytes (header, names, counts, padding) between the runs.
+(:func:`snake_ros.core.kernels.measure_complex`);
+:class:`snake_ros.transport.encode.ComplexOutputs` puts the fixed bytes (header, names,
+counts, padding) between the runs.
 
 The measurement is an argument, not computed here: numba's cache of a kernel is
 invalidated only by a change of the file that defines it, so a kernel here that
 called ``measure_complex`` (in another file) would keep a stale compiled copy of it
 after ``measure_complex`` changes. Calling the two kernels one after the other instead
-of one fused kernel changed :class:`~snake_ros.transport.wire.ComplexOutputs`'s encode
+of one fused kernel changed :class:`~snake_ros.transport.encode.ComplexOutputs`'s encode
 by less than the noise (interleaved in one process, N = 4, 10, 20, on a loaded 2-core
 machine: best times 15.0, 12.7, 10.1 us fused against 14.0, 12.4, 9.8 us split, and
 +0.2 to +0.8 us in a second session).

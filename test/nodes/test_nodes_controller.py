@@ -12,7 +12,7 @@ from snake_ros.core.control import compute_input, PDGains
 from snake_ros.core.gait import references
 from snake_ros.core.params import ControllerGains, GaitParams, SnakeParams
 from snake_ros.nodes.controller_node import ControllerNode
-from snake_ros.transport import convert, qos
+from snake_ros.transport import convert, messages, qos
 
 
 def a_state(snake, seed=1):
@@ -33,7 +33,7 @@ def rig(ctx, overrides):
     probe = Probe(ctx)
     cmds = probe.listen(JointState, 'joint_commands', qos.STATE)
     state_pub = probe.publisher(JointState, 'model_state', qos.STATE)
-    refs_pub = probe.publisher(type(convert.references_msg(0, ([0.0],) * 3)),
+    refs_pub = probe.publisher(type(messages.references_msg(0, ([0.0],) * 3)),
                                'joint_references', qos.STATE)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(ctrl)
@@ -60,11 +60,11 @@ def test_torques_equal_compute_input(ros_context, law):
             x = a_state(snake, seed=k)
             refs = references(gait.omega * t, 8, gait)
             # state first, references later: no command until both have the stamp
-            state_pub.publish(convert.model_state_msg(ns, x, 'complex', 8))
-            refs_pub.publish(convert.references_msg(ns + 1, refs))  # other stamp
+            state_pub.publish(messages.model_state_msg(ns, x, 'complex', 8))
+            refs_pub.publish(messages.references_msg(ns + 1, refs))  # other stamp
             spin_until(ex, lambda: False, 0.2)
             assert not [m for m in cmds if convert.stamp_to_ns(m.header.stamp) == ns]
-            refs_pub.publish(convert.references_msg(ns, refs))
+            refs_pub.publish(messages.references_msg(ns, refs))
             assert spin_until(ex, lambda: any(convert.stamp_to_ns(m.header.stamp) == ns
                                               for m in cmds), 5.0)
             msg = [m for m in cmds if convert.stamp_to_ns(m.header.stamp) == ns][-1]
@@ -72,8 +72,8 @@ def test_torques_equal_compute_input(ros_context, law):
                                  pd_gains=PDGains(3.0, 0.7, 0.1))
             np.testing.assert_allclose(msg.effort, want, rtol=0, atol=1e-12)
         # a state of the wrong size is rejected
-        state_pub.publish(convert.model_state_msg(convert.sec_to_ns(1.0), np.zeros(10),
-                                                  'complex', 3))
+        state_pub.publish(messages.model_state_msg(convert.sec_to_ns(1.0), np.zeros(10),
+                                                   'complex', 3))
         assert spin_until(ex, lambda: ctrl.counters['rejected_states'] == 1, 5.0)
     finally:
         destroy(ex, [ctrl, probe])
@@ -97,7 +97,7 @@ def test_each_point_of_a_references_message_answers_its_state(ros_context):
     ctrl, probe, cmds, state_pub, refs_pub, ex = rig(ros_context, dict(n_links=6))
 
     def command_for(ns, x):
-        state_pub.publish(convert.model_state_msg(ns, x, 'complex', 6))
+        state_pub.publish(messages.model_state_msg(ns, x, 'complex', 6))
         spin_until(ex, lambda: any(convert.stamp_to_ns(m.header.stamp) == ns for m in cmds),
                    1.0)
         got = [m for m in cmds if convert.stamp_to_ns(m.header.stamp) == ns]
@@ -108,8 +108,8 @@ def test_each_point_of_a_references_message_answers_its_state(ros_context):
         t0, step = 2_000_000_000, 10_000_000
         times = [t0 + j * step for j in range(5)]
         chunk = [references(gait.omega * t * 1e-9, 6, gait) for t in times]
-        refs_pub.publish(convert.references_msg(t0, tuple(np.array(r) for r in zip(*chunk)),
-                                                step))
+        refs_pub.publish(messages.references_msg(t0, tuple(np.array(r) for r in zip(*chunk)),
+                                                 step))
         spin_until(ex, lambda: False, 0.2)
         for j in (3, 0, 4, 1):  # any order: each point is kept by its time
             x = a_state(snake, seed=j)

@@ -10,7 +10,7 @@ from rclpy.parameter import Parameter
 from ros_helpers import destroy, Probe, spin_until, wait_matched
 from sensor_msgs.msg import JointState
 from snake_ros.nodes.display_node import DisplayNode
-from snake_ros.transport import convert, qos
+from snake_ros.transport import convert, messages, qos
 from visualization_msgs.msg import Marker, MarkerArray
 
 N = 6
@@ -42,7 +42,7 @@ def _setup(ctx, **params):
 
 def _send(ex, node, pub, t, x):
     ns = convert.sec_to_ns(t)
-    pub.publish(convert.model_state_msg(ns, x, 'complex', N))
+    pub.publish(messages.model_state_msg(ns, x, 'complex', N))
     assert spin_until(ex, lambda: node.last_stamp == ns)
 
 
@@ -163,11 +163,11 @@ def test_bad_states_rejected(ros_context):
     node, probe, markers, odom, pub, ex = _setup(ros_context)
     try:
         x = _state(np.random.default_rng(4))
-        pub.publish(convert.model_state_msg(5, x[:-2], 'complex', N - 1))
+        pub.publish(messages.model_state_msg(5, x[:-2], 'complex', N - 1))
         assert spin_until(ex, lambda: node.rejected == 1)
         x_nan = x.copy()
         x_nan[0] = math.nan
-        pub.publish(convert.model_state_msg(6, x_nan, 'complex', N))
+        pub.publish(messages.model_state_msg(6, x_nan, 'complex', N))
         assert spin_until(ex, lambda: node.rejected == 2)
         _send(ex, node, pub, 1.0, x)
         assert spin_until(ex, lambda: odom)

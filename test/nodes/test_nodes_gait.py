@@ -8,7 +8,7 @@ from rclpy.parameter import Parameter
 from ros_helpers import destroy, Probe, spin_until, wait_matched
 from rosgraph_msgs.msg import Clock
 from snake_ros.nodes.gait_node import GaitNode
-from snake_ros.transport import convert, qos
+from snake_ros.transport import convert, messages, qos
 from std_msgs.msg import Float64, String
 from trajectory_msgs.msg import JointTrajectory
 
@@ -45,7 +45,7 @@ def tick(ex, clock, refs, t):
     """Publish /clock t and return the references stamped t."""
     ns = convert.sec_to_ns(t)
     n0 = len(refs)
-    clock.publish(convert.clock_msg(ns))
+    clock.publish(messages.clock_msg(ns))
     assert spin_until(ex, lambda: any(convert.stamp_to_ns(m.header.stamp) == ns
                                       for m in refs[n0:]), 5.0)
     return [m for m in refs[n0:] if convert.stamp_to_ns(m.header.stamp) == ns][-1]
@@ -81,7 +81,7 @@ def test_lookahead_publishes_the_next_tick_once(ros_context):
     gait, probe, refs, gparams, clock, ex = setup(ros_context, lookahead=True)
     try:
         def stamps_after(t, n0):
-            clock.publish(convert.clock_msg(convert.sec_to_ns(t)))
+            clock.publish(messages.clock_msg(convert.sec_to_ns(t)))
             spin_until(ex, lambda: False, 0.3)  # let every answer arrive
             return [convert.stamp_to_ns(m.header.stamp) for m in refs[n0:]]
 
@@ -117,7 +117,7 @@ def test_horizon_publishes_ticks_ahead_in_one_message(ros_context):
     try:
         def ticks_after(k):
             n0 = len(refs)
-            clock.publish(convert.clock_msg(k * ms))
+            clock.publish(messages.clock_msg(k * ms))
             spin_until(ex, lambda: False, 0.3)  # let every answer arrive
             return [[t // ms for t, _ in points_of(m)] for m in refs[n0:]]
 
@@ -196,17 +196,17 @@ def test_heading_mode_offset_from_heading_error(ros_context):
         assert wait_matched(ex, pose) and wait_matched(ex, heading)
         # before any pose: phi0 = 0
         check(tick(ex, clock, refs, 0.1), OMEGA * 0.1, phi0=0.0)
-        pose.publish(convert.pose_msg(0, 'world', 0.0, 0.0, 0.9))
+        pose.publish(messages.pose_msg(0, 'world', 0.0, 0.0, 0.9))
         heading.publish(Float64(data=1.0))
         assert spin_until(ex, lambda: gait.get_parameter('heading_ref').value == 1.0, 5.0)
         spin_until(ex, lambda: False, 0.2)
         check(tick(ex, clock, refs, 0.2), OMEGA * 0.2, phi0=0.5 * 0.1)
         # error wrapped to [-pi, pi): 2 pi - 0.1 -> -0.1
-        pose.publish(convert.pose_msg(0, 'world', 0.0, 0.0, 1.0 - 2.0 * math.pi + 0.1))
+        pose.publish(messages.pose_msg(0, 'world', 0.0, 0.0, 1.0 - 2.0 * math.pi + 0.1))
         spin_until(ex, lambda: False, 0.2)
         check(tick(ex, clock, refs, 0.3), OMEGA * 0.3, phi0=-0.05)
         # offset clipped to max_offset
-        pose.publish(convert.pose_msg(0, 'world', 0.0, 0.0, 0.0))
+        pose.publish(messages.pose_msg(0, 'world', 0.0, 0.0, 0.0))
         spin_until(ex, lambda: False, 0.2)
         check(tick(ex, clock, refs, 0.4), OMEGA * 0.4, phi0=0.3)
     finally:

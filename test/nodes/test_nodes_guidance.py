@@ -21,7 +21,7 @@ from snake_ros.core.params import GaitParams, SnakeParams
 from snake_ros.nodes.guidance_node import GuidanceNode
 from snake_ros.nodes.intra_process import BusExecutor, IntraProcessBus, IntraProcessMixin
 from snake_ros.nodes.parameters import ParameterError
-from snake_ros.transport import convert, qos
+from snake_ros.transport import convert, messages, parse, qos
 from std_msgs.msg import Float64, String
 
 
@@ -52,7 +52,7 @@ def status(got):
 
 def send_pose(ex, pose, got, ns, x, y, yaw, frame='world'):
     n0 = len(got['target'])
-    pose.publish(convert.pose_msg(ns, frame, x, y, yaw))
+    pose.publish(messages.pose_msg(ns, frame, x, y, yaw))
     assert spin_until(ex, lambda: len(got['target']) > n0 and len(got['heading']) > n0, 5.0)
     return got['target'][-1], got['heading'][-1].data
 
@@ -226,7 +226,7 @@ def test_guided_lockstep_equals_run_guided(ros_context, intra_process):
         ref = run_guided(parse_waypoints(PATH), snake=SnakeParams(n_links=6),
                          gait=GaitParams(0.5, 1.3, 0.4, 0.0), params=GuidanceParams(0.5, 0.05),
                          k_theta=0.8, max_offset=0.4, duration=DURATION, dt=0.01)
-        traj = {convert.stamp_to_ns(m.header.stamp): convert.model_state_from_msg(m)[1]
+        traj = {convert.stamp_to_ns(m.header.stamp): parse.model_state_from_msg(m)[1]
                 for m in states}
         steps = int(round(DURATION / 0.01))
         assert set(traj) == {convert.sec_to_ns(k * 0.01) for k in range(steps + 1)}
@@ -311,9 +311,9 @@ def test_gait_heading_sync_waits_for_both_inputs_of_a_tick(ros_context):
         for k, order in enumerate(orders * 2):
             ns, t = 10_000_000 * k, 0.01 * k
             yaw, ref = 0.1 * k, 0.3 - 0.05 * k
-            sends = dict(clock=lambda: clock.publish(convert.clock_msg(ns)),
-                         pose=lambda: pose.publish(convert.pose_msg(ns, 'world', 0, 0, yaw)),
-                         target=lambda: target.publish(convert.pose_msg(ns, 'world', 1, 0, ref)))
+            sends = dict(clock=lambda: clock.publish(messages.clock_msg(ns)),
+                         pose=lambda: pose.publish(messages.pose_msg(ns, 'world', 0, 0, yaw)),
+                         target=lambda: target.publish(messages.pose_msg(ns, 'world', 1, 0, ref)))
             n0 = len(refs)
             heading.publish(Float64(data=2.0))  # not used with heading_sync
             for i, name in enumerate(order):

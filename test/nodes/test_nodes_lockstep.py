@@ -11,7 +11,7 @@ from snake_ros.core.control import PDGains
 from snake_ros.core.params import GaitParams, SnakeParams
 from snake_ros.core.simulate import run_held
 from snake_ros.nodes.intra_process import BusExecutor, IntraProcessBus, IntraProcessMixin
-from snake_ros.transport import convert, qos
+from snake_ros.transport import convert, parse, qos
 
 DURATION = 2.0
 
@@ -36,7 +36,7 @@ def run_lockstep(ctx, namespace=None, params=None, intra_process=False):
 
 def trajectory(states):
     """{stamp ns: state} (a resent state has the same content)."""
-    return {convert.stamp_to_ns(m.header.stamp): convert.model_state_from_msg(m)[1]
+    return {convert.stamp_to_ns(m.header.stamp): parse.model_state_from_msg(m)[1]
             for m in states}
 
 

@@ -8,7 +8,7 @@ from sensor_msgs.msg import JointState
 from snake_ros.cli.bringup import create_nodes
 from snake_ros.core.params import GaitParams, SnakeParams
 from snake_ros.core.simulate import run_held
-from snake_ros.transport import convert, qos
+from snake_ros.transport import convert, parse, qos
 
 DURATION = 1.0
 
@@ -37,7 +37,7 @@ def test_two_snakes_no_cross_talk(ros_context):
         for ns, amp in amps.items():
             assert probes[ns]['sim_node'].get_fully_qualified_name() == f'{ns}/sim_node'
             ref = run_held(SnakeParams(n_links=5), GaitParams(alpha=amp), duration=DURATION)
-            got = {convert.stamp_to_ns(m.header.stamp): convert.model_state_from_msg(m)[1]
+            got = {convert.stamp_to_ns(m.header.stamp): parse.model_state_from_msg(m)[1]
                    for m in states[ns]}
             assert len(got) == 101
             np.testing.assert_allclose(got[convert.sec_to_ns(DURATION)], ref.x[-1], rtol=0,

@@ -11,7 +11,7 @@ from sensor_msgs.msg import JointState
 from snake_ros.core.params import SnakeParams
 from snake_ros.core.plant import Plant
 from snake_ros.nodes.sim_node import SimNode
-from snake_ros.transport import convert, qos
+from snake_ros.transport import convert, messages, parse, qos
 
 N = 5
 
@@ -36,7 +36,7 @@ def state_at(ex, states, ns, timeout=5.0):
     assert spin_until(ex, lambda: any(convert.stamp_to_ns(m.header.stamp) == ns
                                       for m in states), timeout)
     msg = [m for m in states if convert.stamp_to_ns(m.header.stamp) == ns][-1]
-    return convert.model_state_from_msg(msg)[1]
+    return parse.model_state_from_msg(msg)[1]
 
 
 def test_one_step_equals_plant_step(ros_context):
@@ -47,7 +47,7 @@ def test_one_step_equals_plant_step(ros_context):
         x0 = state_at(ex, states, 0)
         np.testing.assert_array_equal(x0, plant.initial_state())
         u = np.array([0.1, -0.2, 0.05, 0.3])
-        cmd.publish(convert.command_msg(0, u))
+        cmd.publish(messages.command_msg(0, u))
         x1 = state_at(ex, states, convert.sec_to_ns(dt))
         np.testing.assert_allclose(x1, plant.step(x0, u, dt, 0.0), rtol=0, atol=1e-14)
         assert spin_until(ex, lambda: any(list(m.effort) == list(u) for m in joints))
@@ -63,7 +63,7 @@ def test_bad_commands_rejected_last_good_used(ros_context):
         plant = Plant(SnakeParams(n_links=N))
         x = state_at(ex, states, 0)
         good = np.array([0.2, 0.1, -0.1, 0.0])
-        cmd.publish(convert.command_msg(0, good))
+        cmd.publish(messages.command_msg(0, good))
         k = 1
         x = state_at(ex, states, convert.sec_to_ns(k * dt))
         x = plant.step(plant.initial_state(), good, dt, 0.0)
@@ -71,14 +71,14 @@ def test_bad_commands_rejected_last_good_used(ros_context):
                np.array([0, math.inf, 0, 0])]
         for i, u in enumerate(bad):
             ns = convert.sec_to_ns(k * dt)
-            cmd.publish(convert.command_msg(ns, u))
+            cmd.publish(messages.command_msg(ns, u))
             k += 1
             got = state_at(ex, states, convert.sec_to_ns(k * dt))
             x = plant.step(x, good, dt, (k - 1) * dt)
             np.testing.assert_allclose(got, x, rtol=0, atol=1e-14)
             assert sim.counters['rejected_commands'] == i + 1
         # a command for another stamp is not used (stale) and the sim waits
-        cmd.publish(convert.command_msg(convert.sec_to_ns(99.0), good))
+        cmd.publish(messages.command_msg(convert.sec_to_ns(99.0), good))
         assert spin_until(ex, lambda: sim.counters['stale_commands'] == 1)
         assert sim.counters['steps'] == k
     finally:
@@ -97,7 +97,7 @@ def test_duration_and_invalid_start_parameter(ros_context):
     try:
         for k in range(2):
             state_at(ex, states, convert.sec_to_ns(k * 0.005))
-            cmd.publish(convert.command_msg(convert.sec_to_ns(k * 0.005), np.zeros(N - 1)))
+            cmd.publish(messages.command_msg(convert.sec_to_ns(k * 0.005), np.zeros(N - 1)))
         assert spin_until(ex, lambda: sim.finished)
         assert sim.counters['steps'] == 2
     finally:

@@ -21,7 +21,7 @@ from rclpy.executors import SingleThreadedExecutor
 from repo_paths import REPO
 from ros_helpers import destroy, Probe, spin_until, wait_matched
 from rosgraph_msgs.msg import Clock
-from snake_ros.transport import convert, qos
+from snake_ros.transport import convert, messages, qos
 from std_msgs.msg import Float64, String
 from trajectory_msgs.msg import JointTrajectory
 
@@ -57,7 +57,7 @@ def test_burst_of_bad_gait_inputs(ros_context, ros_env):
                 freq.publish(Float64(data=math.nan if sent % 2 else -1.0))
                 sent += 1
             k += 1
-            clock.publish(convert.clock_msg(convert.sec_to_ns(0.01 * k)))
+            clock.publish(messages.clock_msg(convert.sec_to_ns(0.01 * k)))
             # paced to about a second: unpaced, the 5000 went out in 0.1 s here and the
             # keep-last-10 queues let through 11 of them
             ex.spin_once(timeout_sec=max(0.0, t0 + 0.01 * k - time.monotonic()))
@@ -68,7 +68,7 @@ def test_burst_of_bad_gait_inputs(ros_context, ros_env):
         assert proc.poll() is None, 'gait_node died under the burst'
         # still publishing, with the gait it had
         n0 = len(refs)
-        tick = convert.clock_msg(convert.sec_to_ns(0.01 * (k + 1)))
+        tick = messages.clock_msg(convert.sec_to_ns(0.01 * (k + 1)))
 
         def answered():
             # the gait takes /clock best effort: resend the tick until it answers

@@ -29,7 +29,7 @@ from snake_ros.cli.bringup import node_command, stop_processes
 from snake_ros.core.config import default_config_path
 from snake_ros.core.params import SnakeParams
 from snake_ros.core.simulate import run_held
-from snake_ros.transport import convert, qos
+from snake_ros.transport import convert, parse, qos
 
 CONFIG = default_config_path()
 N = 6
@@ -197,7 +197,7 @@ def test_controller_killed_lockstep_waits_and_resumes(ros_context, ros_env, tmp_
         final = convert.sec_to_ns(duration)
         assert spin_until(ex, lambda: any(convert.stamp_to_ns(m.header.stamp) == final
                                           for m in states), 10.0)
-        got = {convert.stamp_to_ns(m.header.stamp): convert.model_state_from_msg(m)[1]
+        got = {convert.stamp_to_ns(m.header.stamp): parse.model_state_from_msg(m)[1]
                for m in states}
         _, gait, gains, _ = _config()
         ref = run_held(SnakeParams(n_links=N), gait, gains, duration=duration, dt=0.01)
@@ -351,7 +351,7 @@ def test_recorder_process_loses_nothing_under_cpu_load(ros_env, tmp_path):
             stamp = m.message.clock if m.topic == '/clock' else m.message.header.stamp
             got = ks.setdefault(m.topic, set())
             if m.topic == '/joint_references':  # every point: the gait's horizon
-                got.update(round(t * 1e-7) for t in convert.references_from_msg(m.message)[0])
+                got.update(round(t * 1e-7) for t in parse.references_from_msg(m.message)[0])
             else:
                 got.add(round(convert.stamp_to_ns(stamp) * 1e-7))
     # cm_pose gates the start (start_subscribers); the recorder subscribes to the other

@@ -29,7 +29,7 @@ from snake_ros.nodes.controller_node import ControllerNode
 from snake_ros.nodes.gait_node import GaitNode
 from snake_ros.nodes.parameters import SPECS
 from snake_ros.nodes.sim_node import SimNode
-from snake_ros.transport import convert, qos
+from snake_ros.transport import convert, messages, qos
 from std_msgs.msg import Float64, String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -169,7 +169,7 @@ def test_gait_inputs_fuzzed(ros_context):
             spin_until(ex, lambda: False, 0.05)
             assert r0 <= gait.rejected <= r0 + sent and gait._heading == h0, topic
         # still up: references for a tick, finite, right size; the count is on the topic
-        clock.publish(convert.clock_msg(convert.sec_to_ns(1.0)))
+        clock.publish(messages.clock_msg(convert.sec_to_ns(1.0)))
         assert spin_until(ex, lambda: refs and convert.stamp_to_ns(refs[-1].header.stamp)
                           == convert.sec_to_ns(1.0), 5.0)
         pts = refs[-1].points[0]
@@ -334,8 +334,8 @@ def test_controller_inputs_fuzzed(ros_context):
         x = np.concatenate([np.linspace(-0.1, 0.1, n), [0.3, -0.2],
                             np.full(n, 0.05), [0.01, 0.02]])
         r = references(gait.omega * 2.0, n, gait)
-        state_pub.publish(convert.model_state_msg(ns, x, 'complex', n))
-        refs_pub.publish(convert.references_msg(ns, r))
+        state_pub.publish(messages.model_state_msg(ns, x, 'complex', n))
+        refs_pub.publish(messages.references_msg(ns, r))
         assert spin_until(ex, lambda: any(convert.stamp_to_ns(m.header.stamp) == ns
                                           for m in cmds), 5.0)
         msg = [m for m in cmds if convert.stamp_to_ns(m.header.stamp) == ns][-1]

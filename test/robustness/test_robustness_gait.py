@@ -17,7 +17,7 @@ from snake_ros.core.averaging import phi0_threshold
 from snake_ros.core.params import SimplifiedCoeffs
 from snake_ros.nodes.gait_node import GaitNode
 from snake_ros.nodes.monitor_node import MonitorNode
-from snake_ros.transport import convert, qos
+from snake_ros.transport import convert, messages, qos
 from std_msgs.msg import Float64, Float64MultiArray
 from trajectory_msgs.msg import JointTrajectory
 
@@ -47,7 +47,7 @@ def test_abrupt_changes_continuous_and_monitor_flags(ros_context):
     def run(seconds):
         for _ in range(int(round(seconds / DT))):
             ns = convert.sec_to_ns(k[0] * DT)
-            clock.publish(convert.clock_msg(ns))
+            clock.publish(messages.clock_msg(ns))
             assert spin_until(ex, lambda: refs and convert.stamp_to_ns(
                 refs[-1].header.stamp) == ns, 5.0)
             k[0] += 1

@@ -51,7 +51,7 @@ from snake_ros.core.averaging import predict
 from snake_ros.core.control import compute_input
 from snake_ros.core.gait import references
 from snake_ros.core.params import ControllerGains, GaitParams, SimplifiedCoeffs, SnakeParams
-from snake_ros.transport import convert, qos
+from snake_ros.transport import convert, messages, qos
 from std_msgs.msg import Float64, Float64MultiArray, String
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
@@ -580,8 +580,8 @@ def _check_controller(ex, probe, commands, diag):
     ns_t = convert.sec_to_ns(5000.0)
     x = _x()
     r = references(gait.omega * 5000.0, N, gait)
-    state_pub.publish(convert.model_state_msg(ns_t, x, 'complex', N))
-    refs_pub.publish(convert.references_msg(ns_t, r))
+    state_pub.publish(messages.model_state_msg(ns_t, x, 'complex', N))
+    refs_pub.publish(messages.references_msg(ns_t, r))
     assert spin_until(ex, lambda: any(convert.stamp_to_ns(m.header.stamp) == ns_t
                                       for m in commands), WAIT), 'no command after the storm'
     msg = [m for m in commands if convert.stamp_to_ns(m.header.stamp) == ns_t][-1]

@@ -1,10 +1,10 @@
-"""Message objects from arrays and back (snake_ros.transport.convert), and their builders."""
+"""Times and angles (transport.convert), message objects (messages) and back (parse)."""
 
 import math
 
 import numpy as np
 import pytest
-from snake_ros.transport import _fast_msgs, convert
+from snake_ros.transport import _fast_msgs, convert, messages, parse
 
 
 def test_stamps_roundtrip():
@@ -26,15 +26,15 @@ def test_yaw_and_wrap():
 
 def test_model_state_and_command_roundtrip():
     x = np.arange(24, dtype=float) * 0.1
-    msg = convert.model_state_msg(5, x, 'complex', 10)
+    msg = messages.model_state_msg(5, x, 'complex', 10)
     assert msg.name[0] == 'theta_1' and msg.name[-1] == 'p_y'
-    ns, y = convert.model_state_from_msg(msg)
+    ns, y = parse.model_state_from_msg(msg)
     assert ns == 5 and np.array_equal(x, y)
-    ns, u = convert.command_from_msg(convert.command_msg(7, [1.0, 2.0]), 2)
+    ns, u = parse.command_from_msg(messages.command_msg(7, [1.0, 2.0]), 2)
     assert ns == 7 and list(u) == [1.0, 2.0]
     for bad in ([1.0], [math.nan, 0.0], [0.0, math.inf]):
         with pytest.raises(convert.ConversionError):
-            convert.command_from_msg(convert.command_msg(0, bad), 2)
+            parse.command_from_msg(messages.command_msg(0, bad), 2)
 
 
 def _same_wire_bytes(msg, want):
@@ -57,7 +57,7 @@ def test_link_poses_equal_the_generated_constructors():
     from geometry_msgs.msg import Point, Pose, PoseArray, Quaternion
     rng = np.random.default_rng(3)
     positions, yaws = rng.normal(size=(7, 2)), rng.uniform(-4.0, 4.0, 7)
-    msg = convert.pose_array_msg(1_500_000_000, 'world', positions, yaws)
+    msg = messages.pose_array_msg(1_500_000_000, 'world', positions, yaws)
     ref = PoseArray()
     ref.header.stamp.sec, ref.header.stamp.nanosec = 1, 500_000_000
     ref.header.frame_id = 'world'
@@ -89,29 +89,29 @@ def test_constructor_free_messages_equal_the_generated_constructors():
     ref = JointState(name=[f'theta_{i}' for i in range(1, 11)] + ['p_x', 'p_y'],
                      position=x[:12].tolist(), velocity=x[12:].tolist())
     ref.header.stamp, ref.header.frame_id = stamp, 'world'
-    built['model_state'] = (convert.model_state_msg(ns, x, 'complex', 10), ref)
+    built['model_state'] = (messages.model_state_msg(ns, x, 'complex', 10), ref)
     ref = JointState(name=[f'joint_{i}' for i in range(1, 10)], effort=u.tolist())
     ref.header.stamp = stamp
-    built['command'] = (convert.command_msg(ns, u), ref)
+    built['command'] = (messages.command_msg(ns, u), ref)
     ref = JointState(name=[f'joint_{i}' for i in range(1, 10)], position=refs[0].tolist(),
                      velocity=refs[1].tolist(), effort=u.tolist())
     ref.header.stamp = stamp
-    built['joint_states'] = (convert.joint_state_msg(ns, refs[0], refs[1], u), ref)
+    built['joint_states'] = (messages.joint_state_msg(ns, refs[0], refs[1], u), ref)
     ref = JointTrajectory(joint_names=[f'joint_{i}' for i in range(1, 10)], points=[
         JointTrajectoryPoint(positions=refs[0].tolist(), velocities=refs[1].tolist(),
                              accelerations=refs[2].tolist())])
     ref.header.stamp = stamp
-    built['references'] = (convert.references_msg(ns, refs), ref)
+    built['references'] = (messages.references_msg(ns, refs), ref)
     ref = PoseStamped()
     ref.header.stamp, ref.header.frame_id = stamp, 'odom'
     ref.pose.position.x, ref.pose.position.y = 1.25, -0.5
     ref.pose.orientation.z, ref.pose.orientation.w = math.sin(0.35), math.cos(0.35)
-    built['pose'] = (convert.pose_msg(ns, 'odom', 1.25, -0.5, 0.7), ref)
+    built['pose'] = (messages.pose_msg(ns, 'odom', 1.25, -0.5, 0.7), ref)
     ref = TwistStamped()
     ref.header.stamp, ref.header.frame_id = stamp, 'world'
     ref.twist.linear.x, ref.twist.linear.y, ref.twist.angular.z = 0.5, -0.125, 2.0
-    built['twist'] = (convert.twist_msg(ns, 'world', 0.5, -0.125, 2.0), ref)
-    built['clock'] = (convert.clock_msg(ns), Clock(clock=stamp))
+    built['twist'] = (messages.twist_msg(ns, 'world', 0.5, -0.125, 2.0), ref)
+    built['clock'] = (messages.clock_msg(ns), Clock(clock=stamp))
     for name, (msg, want) in built.items():
         assert msg == want, name
         assert _fast_msgs.same_build(msg, want), name
@@ -121,7 +121,7 @@ def test_constructor_free_messages_equal_the_generated_constructors():
     from geometry_msgs.msg import Point
     assert Point(x=1.0) == Point(x=1) and not _fast_msgs.same_build(Point(x=1.0), Point(x=1))
     # on this install every constructor-free builder passed its import-time check
-    for name, build in vars(convert._build).items():
+    for name, build in vars(messages._build).items():
         assert build is _fast_msgs.FAST[name], name
 
 
@@ -141,9 +141,9 @@ def test_choose_falls_back_when_the_fast_builder_differs():
     assert not _fast_msgs.agrees(wrong, public, (Time,), [(1,)])
     assert not _fast_msgs.agrees(broken, public, (Time,), [(1,)])
     assert _fast_msgs.agrees(public, public, (Time,), [(1,)])
-    chosen = _fast_msgs.choose({'clock': convert.PUBLIC_BUILDERS['clock']},
+    chosen = _fast_msgs.choose({'clock': messages.PUBLIC_BUILDERS['clock']},
                                {'clock': lambda ns: wrong(ns)})
-    assert chosen.clock is convert.PUBLIC_BUILDERS['clock']
+    assert chosen.clock is messages.PUBLIC_BUILDERS['clock']
 
 
 def _every_loop_message():
@@ -152,16 +152,16 @@ def _every_loop_message():
     x, u = rng.normal(size=24), rng.normal(size=9)
     refs = tuple(rng.normal(size=(4, 9)) for _ in range(3))
     ns = 3_250_000_017
-    return [convert.clock_msg(ns), convert.model_state_msg(ns, x, 'complex', 10),
-            convert.model_state_msg(ns, x[:22], 'simplified', 9, 'odom'),
-            convert.joint_state_msg(ns, x[:9], x[9:18], u), convert.command_msg(ns, u),
-            convert.references_msg(ns, refs, 10_000_000),
-            convert.references_msg(ns, tuple(r[0] for r in refs)),
-            convert.pose_msg(ns, 'world', 1.5, -0.25, 2.0),
-            convert.twist_msg(ns, 'world', 0.5, 0.25, -1.0),
-            convert.pose_array_msg(ns, 'world', rng.normal(size=(10, 2)), rng.normal(size=10)),
-            convert.pose_array_msg(ns, '', np.empty((0, 2)), ()),
-            convert.planar_pose(1.0, 2.0, 0.5, 0.75), convert.planar_twist(1.0, 2.0, 3.0)]
+    return [messages.clock_msg(ns), messages.model_state_msg(ns, x, 'complex', 10),
+            messages.model_state_msg(ns, x[:22], 'simplified', 9, 'odom'),
+            messages.joint_state_msg(ns, x[:9], x[9:18], u), messages.command_msg(ns, u),
+            messages.references_msg(ns, refs, 10_000_000),
+            messages.references_msg(ns, tuple(r[0] for r in refs)),
+            messages.pose_msg(ns, 'world', 1.5, -0.25, 2.0),
+            messages.twist_msg(ns, 'world', 0.5, 0.25, -1.0),
+            messages.pose_array_msg(ns, 'world', rng.normal(size=(10, 2)), rng.normal(size=10)),
+            messages.pose_array_msg(ns, '', np.empty((0, 2)), ()),
+            messages.planar_pose(1.0, 2.0, 0.5, 0.75), messages.planar_twist(1.0, 2.0, 3.0)]
 
 
 def test_public_constructors_when_the_slots_differ(monkeypatch):
@@ -178,10 +178,10 @@ def test_public_constructors_when_the_slots_differ(monkeypatch):
     fast = _every_loop_message()
     for cls in (Time, Pose, Twist):
         monkeypatch.setattr(cls, '__slots__', list(cls.__slots__) + ['_renamed'])
-    chosen = _fast_msgs.choose(convert.PUBLIC_BUILDERS)
+    chosen = _fast_msgs.choose(messages.PUBLIC_BUILDERS)
     for name, build in vars(chosen).items():
-        assert build is convert.PUBLIC_BUILDERS[name], name
-    monkeypatch.setattr(convert, '_build', chosen)
+        assert build is messages.PUBLIC_BUILDERS[name], name
+    monkeypatch.setattr(messages, '_build', chosen)
     public = _every_loop_message()
     for a, b in zip(fast, public):
         assert _fast_msgs.same_build(a, b), type(a).__name__
@@ -190,14 +190,14 @@ def test_public_constructors_when_the_slots_differ(monkeypatch):
 
 def test_references_roundtrip():
     refs = (np.array([0.1, 0.2]), np.array([1.0, 2.0]), np.array([-1.0, -2.0]))
-    stamps, back = convert.references_from_msg(convert.references_msg(3, refs))
+    stamps, back = parse.references_from_msg(messages.references_msg(3, refs))
     assert stamps == (3,) and all(np.array_equal([a], b) for a, b in zip(refs, back))
     # several points: point j holds the references of stamp + j * step
     chunk = tuple(np.outer([1.0, 2.0, 3.0], r) for r in refs)
-    msg = convert.references_msg(1_999_999_999, chunk, 700_000_000)
+    msg = messages.references_msg(1_999_999_999, chunk, 700_000_000)
     assert [(p.time_from_start.sec, p.time_from_start.nanosec) for p in msg.points] == [
         (0, 0), (0, 700_000_000), (1, 400_000_000)]
-    stamps, back = convert.references_from_msg(msg)
+    stamps, back = parse.references_from_msg(msg)
     assert stamps == (1_999_999_999, 2_699_999_999, 3_399_999_999)
     assert all(np.array_equal(a, b) for a, b in zip(chunk, back))
 
@@ -206,8 +206,8 @@ def test_references_roundtrip():
     ([(0, 0), (0, 0)], 'rise'), ([(0, 5), (0, 4)], 'rise'), ([(-1, 0)], 'negative')])
 def test_references_times_must_rise(offsets, reason):
     refs = tuple(np.ones((len(offsets), 2)) for _ in range(3))
-    msg = convert.references_msg(0, refs)
+    msg = messages.references_msg(0, refs)
     for pt, (sec, nanosec) in zip(msg.points, offsets):
         pt.time_from_start.sec, pt.time_from_start.nanosec = sec, nanosec
     with pytest.raises(convert.ConversionError, match=reason):
-        convert.references_from_msg(msg)
+        parse.references_from_msg(msg)

@@ -1,4 +1,4 @@
-"""The serialised loop messages (snake_ros.transport.wire) against rclpy and the object path."""
+"""The serialised loop messages (transport.encode, decode, wire) against rclpy and objects."""
 
 import struct
 
@@ -12,7 +12,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from snake_ros.nodes.intra_process import IntraProcessBus
-from snake_ros.transport import convert, wire
+from snake_ros.transport import convert, decode, encode, messages, parse, wire
 from snake_ros.transport.cdr import same_cdr
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -40,13 +40,13 @@ poses = st.builds(PoseStamped, header=headers, pose=st.builds(
 
 # (decoder, the object path it must agree with, extra arguments, message strategy)
 DECODERS = [
-    (wire.stamp_ns, lambda m: convert.stamp_to_ns(m.header.stamp), (), states),
-    (wire.clock_ns, lambda m: convert.stamp_to_ns(m.clock), (),
+    (decode.stamp_ns, lambda m: convert.stamp_to_ns(m.header.stamp), (), states),
+    (decode.clock_ns, lambda m: convert.stamp_to_ns(m.clock), (),
      st.builds(Clock, clock=stamps)),
-    (wire.model_state_from, convert.model_state_from_msg, (), states),
-    (wire.command_from, convert.command_from_msg, (3,), states),
-    (wire.references_from, convert.references_from_msg, (), trajectories),
-    (wire.pose_from, convert.pose_from_msg, (), poses),
+    (decode.model_state_from, parse.model_state_from_msg, (), states),
+    (decode.command_from, parse.command_from_msg, (3,), states),
+    (decode.references_from, parse.references_from_msg, (), trajectories),
+    (decode.pose_from, parse.pose_from_msg, (), poses),
 ]
 
 
@@ -74,17 +74,17 @@ def test_available():
 @pytest.mark.parametrize('case', range(len(DECODERS)), ids=lambda i: DECODERS[i][0].__name__)
 def test_decoder_equals_object_path(case):
     """Every message: the same values, or the same rejection, as rclpy's object + convert."""
-    decode, reference, args, messages = DECODERS[case]
-    if decode is wire.command_from:
-        messages = st.tuples(messages, st.integers(0, 4))
+    decoder, reference, args, strategy = DECODERS[case]
+    if decoder is decode.command_from:
+        strategy = st.tuples(strategy, st.integers(0, 4))
 
     @EXAMPLES
-    @given(messages)
+    @given(strategy)
     def check(item):
-        msg, n = item if decode is wire.command_from else (item, None)
+        msg, n = item if decoder is decode.command_from else (item, None)
         extra = (n,) if n is not None else args
         data = serialize_message(msg)
-        got = outcome(decode, data, *extra)
+        got = outcome(decoder, data, *extra)
         assert same(got, outcome(reference, msg, *extra)), (msg, got)
     check()
 
@@ -93,20 +93,20 @@ def test_decoders_on_valid_loop_messages():
     """The messages the nodes send: parsed to the values they were built from."""
     x = np.linspace(-1.0, 1.0, 24)
     ns = 12_345_678_901
-    assert same(wire.model_state_from(wire.model_state(ns, x, 'complex', 10)), (ns, x))
+    assert same(decode.model_state_from(encode.model_state(ns, x, 'complex', 10)), (ns, x))
     u = np.array([0.5, -1.5, 2.0])
-    assert same(wire.command_from(wire.command(ns, u), 3), (ns, u))
+    assert same(decode.command_from(encode.command(ns, u), 3), (ns, u))
     refs = (x[:9], x[9:18], -x[:9])
-    got = wire.references_from(wire.references(ns, refs))
+    got = decode.references_from(encode.references(ns, refs))
     assert got[0] == (ns,) and all(np.array_equal(a, [b]) for a, b in zip(got[1], refs))
     chunk = tuple(np.outer(np.arange(1.0, 6.0), r) for r in refs)  # 5 points, 10 ms apart
-    stamps, back = wire.references_from(wire.references(ns, chunk, 10_000_000))
+    stamps, back = decode.references_from(encode.references(ns, chunk, 10_000_000))
     assert stamps == tuple(ns + j * 10_000_000 for j in range(5))
     assert all(np.array_equal(a, b) for a, b in zip(back, chunk))
-    t, px, py, q = wire.pose_from(wire.pose(ns, 'world', 1.25, -0.5, 0.75))
+    t, px, py, q = decode.pose_from(encode.pose(ns, 'world', 1.25, -0.5, 0.75))
     assert (t, px, py) == (ns, 1.25, -0.5)
     assert convert.yaw_of(*q) == pytest.approx(0.75, abs=1e-15)
-    assert wire.clock_ns(wire.clock(ns)) == ns
+    assert decode.clock_ns(encode.clock(ns)) == ns
 
 
 @EXAMPLES
@@ -116,22 +116,23 @@ def test_encoders_equal_rclpy(ns, frame, n, values):
     """Each encoder: the bytes serialize_message writes for the message convert builds."""
     v = np.array(values)
     pairs = [
-        (wire.clock(ns), convert.clock_msg(ns)),
-        (wire.joint_state(ns, v[:n], v[12:12 + n], v[24:24 + n]),
-         convert.joint_state_msg(ns, v[:n], v[12:12 + n], v[24:24 + n])),
-        (wire.command(ns, v[:n]), convert.command_msg(ns, v[:n])),
-        (wire.pose(ns, frame, v[0], v[1], v[2]), convert.pose_msg(ns, frame, v[0], v[1], v[2])),
-        (wire.twist(ns, frame, v[0], v[1], v[2]), convert.twist_msg(ns, frame, v[0], v[1], v[2])),
-        (wire.pose_array(ns, frame, v[:2 * n].reshape(n, 2), v[24:24 + n]),
-         convert.pose_array_msg(ns, frame, v[:2 * n].reshape(n, 2), v[24:24 + n])),
+        (encode.clock(ns), messages.clock_msg(ns)),
+        (encode.joint_state(ns, v[:n], v[12:12 + n], v[24:24 + n]),
+         messages.joint_state_msg(ns, v[:n], v[12:12 + n], v[24:24 + n])),
+        (encode.command(ns, v[:n]), messages.command_msg(ns, v[:n])),
+        (encode.pose(ns, frame, v[0], v[1], v[2]), messages.pose_msg(ns, frame, v[0], v[1], v[2])),
+        (encode.twist(ns, frame, v[0], v[1], v[2]),
+         messages.twist_msg(ns, frame, v[0], v[1], v[2])),
+        (encode.pose_array(ns, frame, v[:2 * n].reshape(n, 2), v[24:24 + n]),
+         messages.pose_array_msg(ns, frame, v[:2 * n].reshape(n, 2), v[24:24 + n])),
     ]
     if n >= 3:
         half = n // 2 + 1  # a complex-model state of N = half - 2 links
-        pairs.append((wire.model_state(ns, v[:2 * half], 'complex', half - 2, frame),
-                      convert.model_state_msg(ns, v[:2 * half], 'complex', half - 2, frame)))
+        pairs.append((encode.model_state(ns, v[:2 * half], 'complex', half - 2, frame),
+                      messages.model_state_msg(ns, v[:2 * half], 'complex', half - 2, frame)))
     if n >= 1:
         refs = (v[:n], v[12:12 + n], v[24:24 + n])
-        pairs.append((wire.references(ns, refs), convert.references_msg(ns, refs)))
+        pairs.append((encode.references(ns, refs), messages.references_msg(ns, refs)))
     for data, msg in pairs:
         assert isinstance(data, bytes)
         assert same_cdr(data, serialize_message(msg), msg), type(msg).__name__
@@ -146,27 +147,27 @@ def test_truncated_payloads_rejected(case):
     decoders reject it instead. stamp_ns reads the stamp only (the full parse that
     follows it rejects the rest).
     """
-    decode, reference, args, _ = DECODERS[case]
+    decoder, reference, args, _ = DECODERS[case]
     x = np.linspace(-1.0, 1.0, 8)
-    msgs = {wire.stamp_ns: convert.model_state_msg(7, x, 'complex', 2, 'frame'),
-            wire.clock_ns: convert.clock_msg(3 * convert.NS + 5),
-            wire.model_state_from: convert.model_state_msg(7, x, 'complex', 2, 'frame'),
-            wire.command_from: convert.command_msg(9, x[:3]),
-            wire.references_from: convert.references_msg(11, (x[:3], x[3:6], x[5:])),
-            wire.pose_from: convert.pose_msg(13, 'odom', 1.0, 2.0, 0.5)}
-    msg = msgs[decode]
+    msgs = {decode.stamp_ns: messages.model_state_msg(7, x, 'complex', 2, 'frame'),
+            decode.clock_ns: messages.clock_msg(3 * convert.NS + 5),
+            decode.model_state_from: messages.model_state_msg(7, x, 'complex', 2, 'frame'),
+            decode.command_from: messages.command_msg(9, x[:3]),
+            decode.references_from: messages.references_msg(11, (x[:3], x[3:6], x[5:])),
+            decode.pose_from: messages.pose_msg(13, 'odom', 1.0, 2.0, 0.5)}
+    msg = msgs[decoder]
     data = serialize_message(msg)
     accepted = 0
     for end in range(len(data) + 1):
         cut = data[:end]
-        got = outcome(decode, cut, *args)
+        got = outcome(decoder, cut, *args)
         if isinstance(got, tuple) and got[0] == 'rejected':
             continue
         accepted += 1
-        if decode is wire.stamp_ns:
+        if decoder is decode.stamp_ns:
             assert end >= 12 and got == reference(msg)
             continue
-        readable = deserialize_message(cut, decode.msg_type)  # rclpy reads it too
+        readable = deserialize_message(cut, decoder.msg_type)  # rclpy reads it too
         assert same(got, reference(readable, *args)) and same(got, reference(msg, *args)), end
     assert accepted >= 1  # the whole payload at least
 
@@ -177,33 +178,34 @@ def test_random_bytes_never_crash(data, plain):
     """Arbitrary payloads: a value or a ConversionError from every decoder."""
     if plain:
         data = b'\x00\x01\x00\x00' + data  # past the encapsulation check, into our parser
-    for decode, _, args, _ in DECODERS:
-        outcome(decode, data, *args)
+    for decoder, _, args, _ in DECODERS:
+        outcome(decoder, data, *args)
 
 
 def test_other_encodings_read_through_rclpy():
     """A big-endian payload is not ours to parse: deserialize_message reads it."""
     be = b'\x00\x00\x00\x00' + struct.pack('>iI', 12, 345)
-    assert wire.clock_ns(be) == 12 * convert.NS + 345
-    assert wire.stamp_ns(b'\x00\x00\x00\x00' + struct.pack('>iI', 1, 2) + b'\x00' * 24) \
+    assert decode.clock_ns(be) == 12 * convert.NS + 345
+    assert decode.stamp_ns(b'\x00\x00\x00\x00' + struct.pack('>iI', 1, 2) + b'\x00' * 24) \
         == convert.NS + 2
 
 
 def test_check_rejects_a_wrong_encoder(monkeypatch):
     """AVAILABLE is False when one encoder differs from rclpy (the nodes keep objects)."""
     assert wire._check()
-    monkeypatch.setattr(wire, 'twist', lambda ns, f, vx, vy, wz: wire.pose(ns, f, vx, vy, wz))
+    wrong = (lambda ns, f, vx, vy, wz: encode.pose(ns, f, vx, vy, wz), messages.twist_msg)
+    monkeypatch.setitem(wire.BUILDERS, 'twist', wrong)
     assert not wire._check()
 
 
 def test_check_rejects_a_wrong_decoder(monkeypatch):
-    good = wire.pose_from
+    good = decode.pose_from
 
     def swapped(data):
         ns, x, y, q = good(data)
         return ns, y, x, q
     swapped.msg_type, swapped.fallback = good.msg_type, good.fallback
-    monkeypatch.setattr(wire, 'pose_from', swapped)
+    monkeypatch.setitem(wire.DECODERS, 'pose_from', swapped)
     assert not wire._check()
 
 
@@ -218,7 +220,7 @@ def test_codec_raw_only_without_a_bus():
     assert not objects.raw
     msg = objects.model_state(5, np.arange(8.0), 'complex', 2)
     assert isinstance(msg, JointState)
-    assert same(objects.model_state_from(msg), wire.model_state_from(serialize_message(msg)))
+    assert same(objects.model_state_from(msg), decode.model_state_from(serialize_message(msg)))
     assert isinstance(objects.twist(5, 'w', 1.0, 2.0, 3.0), TwistStamped)
     assert isinstance(objects.pose_array(5, 'w', np.zeros((2, 2)), np.zeros(2)), PoseArray)
 
@@ -237,10 +239,10 @@ def test_complex_outputs_equal_rclpy_of_the_measurement(n, frame, ns, seed):
     u = rng.normal(size=n - 1)
     m = plant.measure(x)
     expected = (
-        convert.joint_state_msg(ns, m['phi'], m['phidot'], u),
-        convert.pose_msg(ns, frame, m['cm'][0], m['cm'][1], m['heading']),
-        convert.twist_msg(ns, frame, m['cm_velocity'][0], m['cm_velocity'][1], m['turn_rate']),
-        convert.pose_array_msg(ns, frame, m['link_positions'], m['theta']))
-    got = wire.ComplexOutputs(n, snake.half_length, frame).encode(ns, x, u)
+        messages.joint_state_msg(ns, m['phi'], m['phidot'], u),
+        messages.pose_msg(ns, frame, m['cm'][0], m['cm'][1], m['heading']),
+        messages.twist_msg(ns, frame, m['cm_velocity'][0], m['cm_velocity'][1], m['turn_rate']),
+        messages.pose_array_msg(ns, frame, m['link_positions'], m['theta']))
+    got = encode.ComplexOutputs(n, snake.half_length, frame).encode(ns, x, u)
     for data, msg in zip(got, expected):
         assert same_cdr(data, serialize_message(msg), msg), type(msg).__name__
