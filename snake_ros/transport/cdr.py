@@ -27,12 +27,13 @@ string lengths, see :func:`same_cdr`); an encoder that differs is not used.
 
 import array
 import struct
-from typing import List, Sequence, Tuple
+from typing import List, Optional, Sequence, Tuple
 
 from builtin_interfaces.msg import Duration, Time
 from geometry_msgs.msg import Point, Pose, PoseArray, PoseStamped, Quaternion, Twist
 from geometry_msgs.msg import TwistStamped, Vector3
 import numpy as np
+from numpy.typing import ArrayLike
 from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -190,7 +191,7 @@ def encode_clock(sec: int, nanosec: int) -> bytes:
 
 
 def encode_joint_state(sec: int, nanosec: int, frame_id: str, names: Tuple[str, ...],
-                       position, velocity, effort) -> bytes:
+                       position: ArrayLike, velocity: ArrayLike, effort: ArrayLike) -> bytes:
     """
     CDR of a ``sensor_msgs/JointState``.
 
@@ -319,7 +320,7 @@ def encode_twist_stamped(sec: int, nanosec: int, frame_id: str,
     return b''.join(parts)
 
 
-def encode_pose_array(sec: int, nanosec: int, frame_id: str, values) -> bytes:
+def encode_pose_array(sec: int, nanosec: int, frame_id: str, values: ArrayLike) -> bytes:
     """
     CDR of a ``geometry_msgs/PoseArray``.
 
@@ -344,7 +345,7 @@ def encode_pose_array(sec: int, nanosec: int, frame_id: str, values) -> bytes:
     return b''.join(parts)
 
 
-def stamped_layout(frame_id: str, runs: Sequence[tuple], names: Tuple[str, ...] = None
+def stamped_layout(frame_id: str, runs: Sequence[tuple], names: Optional[Tuple[str, ...]] = None
                    ) -> Tuple[bytes, List[bytes]]:
     """
     Return the fixed bytes of a stamped message whose other bytes are runs of doubles.
@@ -461,7 +462,7 @@ def _samples():
     return out
 
 
-def same_cdr(ours: bytes, reference: bytes, msg) -> bool:
+def same_cdr(ours: bytes, reference: bytes, msg: object) -> bool:
     """
     Return True if ``ours`` is the CDR of ``msg`` that ``reference`` (serialize_message) is.
 
@@ -510,7 +511,7 @@ def _checked():
 ENCODERS = _checked()
 
 
-def serialize(msg) -> bytes:
+def serialize(msg: object) -> bytes:
     """
     Return the CDR bytes of ``msg``, as ``rclpy.serialization.serialize_message`` does.
 

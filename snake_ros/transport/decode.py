@@ -17,6 +17,7 @@ beyond the payload) raise ConversionError, never anything else.
 """
 
 import struct
+from typing import Tuple
 
 from geometry_msgs.msg import PoseStamped
 import numpy as np
@@ -120,7 +121,7 @@ def _decoder(read, cls, fallback):
     return decode
 
 
-def _stamp_ns(data):
+def _stamp_ns(data: bytes) -> int:
     """
     Stamp at the start of a serialised message: its header's, or a Clock's time.
 
@@ -154,19 +155,19 @@ def _joint_state_fields(data):
     return pos, vel, eff
 
 
-def _model_state_from(data):
+def _model_state_from(data: bytes) -> Tuple[int, np.ndarray]:
     """:func:`~.parse.model_state_from_msg` of the serialised message."""
     pos, vel, _ = _joint_state_fields(data)
     return parse.model_state_from_arrays(_ns(data), pos, vel)
 
 
-def _command_from(data, n_joints):
+def _command_from(data: bytes, n_joints: int) -> Tuple[int, np.ndarray]:
     """:func:`~.parse.command_from_msg` of the serialised message."""
     _, _, eff = _joint_state_fields(data)
     return parse.command_from_effort(_ns(data), eff, n_joints)
 
 
-def _references_from(data):
+def _references_from(data: bytes) -> Tuple[tuple, tuple]:
     """:func:`~.parse.references_from_msg` of the serialised message."""
     offset = _after_names(data)
     offset += -offset % 4
@@ -187,7 +188,7 @@ def _references_from(data):
     return parse.references_from_points(_ns(data), points)
 
 
-def _pose_from(data):
+def _pose_from(data: bytes) -> tuple:
     """:func:`~.parse.pose_from_msg` of the serialised message."""
     offset = _skip_string(data, 8)
     offset += -offset % 8

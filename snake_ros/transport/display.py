@@ -18,11 +18,13 @@ Markers (namespaces of one ``visualization_msgs/MarkerArray``):
 """
 
 import math
+from typing import Optional, Sequence
 
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import Point
 from nav_msgs.msg import Odometry
-from std_msgs.msg import ColorRGBA
+from numpy.typing import ArrayLike
+from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
 LINK_COLOR = ColorRGBA(r=0.2, g=0.6, b=0.25, a=1.0)
@@ -50,7 +52,9 @@ def _marker(header, ns, mid, kind, color):
     return m
 
 
-def robot_markers(header, link_positions, thetas, link_length, trail=(), path=None):
+def robot_markers(header: Header, link_positions: ArrayLike, thetas: ArrayLike,
+                  link_length: float, trail: Sequence = (), path: Optional[Sequence] = None
+                  ) -> MarkerArray:
     """
     Return the MarkerArray of the robot (see the module docstring).
 
@@ -100,8 +104,20 @@ def robot_markers(header, link_positions, thetas, link_length, trail=(), path=No
     return out
 
 
-def point(xy):
-    """Return a geometry_msgs/Point at (x, y, 0) [m]."""
+def point(xy: Sequence[float]) -> Point:
+    """
+    Return a ``geometry_msgs/Point`` at (x, y, 0).
+
+    Parameters
+    ----------
+    xy : sequence of 2 float
+        (x, y) [m].
+
+    Returns
+    -------
+    geometry_msgs.msg.Point
+
+    """
     return Point(x=float(xy[0]), y=float(xy[1]), z=0.0)
 
 
@@ -115,7 +131,8 @@ def _line(header, ns, points, color, width):
     return m
 
 
-def odometry(header, child_frame, cm, heading, cm_velocity, turn_rate):
+def odometry(header: Header, child_frame: str, cm: ArrayLike, heading: float,
+             cm_velocity: ArrayLike, turn_rate: float) -> Odometry:
     """
     Return the nav_msgs/Odometry of the CM.
 
@@ -128,12 +145,13 @@ def odometry(header, child_frame, cm, heading, cm_velocity, turn_rate):
     cm : array_like, shape (2,)
         CM position p [m] in the odom frame.
     heading : float
-        theta_bar [rad], the yaw of the CM frame.
+        theta_bar [rad], the mean link angle: the yaw of the CM frame,
+        counter-clockwise from the odom x axis.
     cm_velocity : array_like, shape (2,)
         CM velocity [m/s] in the odom frame; rotated into the child frame
         (``twist`` is in ``child_frame_id``, as nav_msgs/Odometry defines it).
     turn_rate : float
-        theta_bar dot [rad/s].
+        theta_bar dot [rad/s], counter-clockwise positive.
 
     Returns
     -------

@@ -15,8 +15,10 @@ simulator's four outputs in one go.
 
 import array
 import struct
+from typing import Optional, Tuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from . import cdr, messages
 from .convert import NS
@@ -42,27 +44,30 @@ def clock(ns: int) -> bytes:
 
 
 @encoder_of(messages.model_state_msg)
-def model_state(ns: int, x, model: str, n_links: int, frame_id: str = 'world') -> bytes:
+def model_state(ns: int, x: ArrayLike, model: str, n_links: int, frame_id: str = 'world'
+                ) -> bytes:
     """Return the full plant state ``x`` as a serialised ``sensor_msgs/JointState``."""
     return cdr.encode_joint_state(*_sec_nsec(ns), frame_id,
                                   *model_state_fields(x, model, n_links))
 
 
 @encoder_of(messages.joint_state_msg)
-def joint_state(ns: int, phi, phidot, effort, n_joints: int = None) -> bytes:
+def joint_state(ns: int, phi: ArrayLike, phidot: ArrayLike, effort: ArrayLike,
+                n_joints: Optional[int] = None) -> bytes:
     """``joint_states`` (phi [rad], phidot [rad/s], u [N m]), serialised."""
     return cdr.encode_joint_state(*_sec_nsec(ns), '',
                                   *joint_state_fields(phi, phidot, effort, n_joints))
 
 
 @encoder_of(messages.command_msg)
-def command(ns: int, u) -> bytes:
+def command(ns: int, u: ArrayLike) -> bytes:
     """``joint_commands`` (effort = u), serialised."""
     return cdr.encode_joint_state(*_sec_nsec(ns), '', *command_fields(u))
 
 
 @encoder_of(messages.references_msg)
-def references(ns: int, refs, step_ns: int = 0) -> bytes:
+def references(ns: int, refs: Tuple[ArrayLike, ArrayLike, ArrayLike], step_ns: int = 0
+               ) -> bytes:
     """(9)-(11) as a serialised ``trajectory_msgs/JointTrajectory``."""
     names, phi, phid, phidd = references_fields(refs)
     points = [(phi[j], phid[j], phidd[j], (), *divmod(j * int(step_ns), NS))
@@ -83,7 +88,7 @@ def twist(ns: int, frame_id: str, vx: float, vy: float, wz: float) -> bytes:
 
 
 @encoder_of(messages.pose_array_msg)
-def pose_array(ns: int, frame_id: str, positions, yaws) -> bytes:
+def pose_array(ns: int, frame_id: str, positions: ArrayLike, yaws: ArrayLike) -> bytes:
     """``geometry_msgs/PoseArray`` of the link CMs and link angles, serialised."""
     values = []
     for px, py, qz, qw in link_pose_values(positions, yaws):
@@ -143,9 +148,10 @@ class ComplexOutputs:
         ns : int
             Stamp [ns].
         x : numpy.ndarray, shape (2N + 4,)
-            The complex-model state (theta [rad], p [m], thetadot [rad/s], pdot [m/s]).
+            The state of the complex model (4): theta [rad], p [m], thetadot [rad/s],
+            pdot [m/s].
         u : numpy.ndarray, shape (N - 1,)
-            The applied joint torques [N m].
+            The applied joint torques u of (4) [N m] (the joint_states effort).
 
         Returns
         -------

@@ -12,9 +12,10 @@ rotated about z by the yaw, counter-clockwise positive.
 
 import functools
 import math
-from typing import Tuple
+from typing import List, Optional, Tuple
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .convert import yaw_to_quaternion
 
@@ -68,7 +69,7 @@ def state_names(model: str, n_links: int) -> Tuple[str, ...]:
 
 # --- field values ------------------------------------------------------------------
 
-def model_state_fields(x, model: str, n_links: int) -> tuple:
+def model_state_fields(x: ArrayLike, model: str, n_links: int) -> tuple:
     """
     Return the ``model_state`` JointState fields of a plant state.
 
@@ -76,7 +77,9 @@ def model_state_fields(x, model: str, n_links: int) -> tuple:
     ----------
     x : array_like, shape (2N + 4,)
         The plant state: positions (N + 2), then velocities (N + 2); see
-        :func:`state_names`.
+        :func:`state_names`. complex (4): theta [rad], p [m], thetadot [rad/s],
+        pdot [m/s]; simplified (7): phi [m], theta [rad], p [m], v_phi [m/s],
+        v_theta [rad/s], v_t, v_n [m/s].
     model : {'complex', 'simplified'}
         The plant model.
     n_links : int
@@ -94,18 +97,19 @@ def model_state_fields(x, model: str, n_links: int) -> tuple:
     return state_names(model, n_links), x[:half], x[half:], ()
 
 
-def joint_state_fields(phi, phidot, effort, n_joints: int = None) -> tuple:
+def joint_state_fields(phi: ArrayLike, phidot: ArrayLike, effort: ArrayLike,
+                       n_joints: Optional[int] = None) -> tuple:
     """
     Return the ``joint_states`` JointState fields: (names, position, velocity, effort).
 
     Parameters
     ----------
     phi : array_like, shape (N - 1,)
-        Joint angles [rad].
+        Joint angles phi_i = theta_{i+1} - theta_i [rad], counter-clockwise positive.
     phidot : array_like, shape (N - 1,)
         Joint rates [rad/s].
     effort : array_like, shape (N - 1,)
-        Applied joint torques u [N m] (or empty).
+        Applied joint torques u of (4) [N m] (or empty); u_i > 0 drives phi_i up.
     n_joints : int, optional
         N - 1 for the names; default ``len(phi)``.
 
@@ -118,14 +122,15 @@ def joint_state_fields(phi, phidot, effort, n_joints: int = None) -> tuple:
     return joint_names(len(phi) if n_joints is None else n_joints), phi, phidot, effort
 
 
-def command_fields(u) -> tuple:
+def command_fields(u: ArrayLike) -> tuple:
     """
     Return the ``joint_commands`` JointState fields: (names, position, velocity, effort).
 
     Parameters
     ----------
     u : array_like, shape (N - 1,)
-        Joint torques [N m] (or joint forces [N]).
+        Joint torques u of (4) [N m] (or the joint forces of (7) [N]); u_i acts +u_i on
+        link i + 1 and -u_i on link i, so u_i > 0 drives phi_i up.
 
     Returns
     -------
@@ -136,7 +141,7 @@ def command_fields(u) -> tuple:
     return joint_names(len(u)), (), (), u
 
 
-def references_fields(refs) -> tuple:
+def references_fields(refs: Tuple[ArrayLike, ArrayLike, ArrayLike]) -> tuple:
     """
     Return the ``joint_references`` fields: (names, phi_ref, phidot_ref, phiddot_ref).
 
@@ -166,7 +171,7 @@ def pose_values(x: float, y: float, yaw: float) -> Tuple[float, ...]:
     x, y : float
         Position [m].
     yaw : float
-        Rotation about z [rad].
+        Rotation about z [rad], counter-clockwise from x seen from +z.
 
     Returns
     -------
@@ -187,7 +192,7 @@ def twist_values(vx: float, vy: float, wz: float) -> Tuple[float, ...]:
     vx, vy : float
         Linear velocity [m/s].
     wz : float
-        Angular velocity about z [rad/s].
+        Angular velocity about z [rad/s], counter-clockwise positive.
 
     Returns
     -------
@@ -198,16 +203,17 @@ def twist_values(vx: float, vy: float, wz: float) -> Tuple[float, ...]:
     return float(vx), float(vy), 0.0, 0.0, 0.0, float(wz)
 
 
-def link_pose_values(positions, yaws) -> list:
+def link_pose_values(positions: ArrayLike, yaws: ArrayLike
+                     ) -> List[Tuple[float, float, float, float]]:
     """
     Return the link poses of ``link_poses``: (x, y, qz, qw) per link.
 
     Parameters
     ----------
     positions : array_like, shape (N, 2)
-        The links' centres of mass [m].
+        The links' centres of mass [m], tail (link 1) first.
     yaws : array_like, shape (N,)
-        The link angles theta_i [rad].
+        The link angles theta_i [rad] to the x axis, counter-clockwise positive.
 
     Returns
     -------

@@ -11,11 +11,13 @@ Stamps are integer nanoseconds; units SI and radians (REP 103).
 """
 
 import array
+from typing import Optional, Tuple
 
 from builtin_interfaces.msg import Duration
 from geometry_msgs.msg import (Point, Pose, PoseArray, PoseStamped, Quaternion, Twist,
                                TwistStamped, Vector3)
 import numpy as np
+from numpy.typing import ArrayLike
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Header
@@ -117,7 +119,8 @@ def planar_pose(x: float, y: float, qz: float, qw: float) -> Pose:
     x, y : float
         Position [m].
     qz, qw : float
-        sin(yaw / 2), cos(yaw / 2) of the rotation about z.
+        sin(yaw / 2), cos(yaw / 2) of the rotation about z by yaw [rad],
+        counter-clockwise positive.
 
     Returns
     -------
@@ -133,10 +136,9 @@ def planar_twist(vx: float, vy: float, wz: float) -> Twist:
 
     Parameters
     ----------
-    vx, vy : float
-        Linear velocity [m/s].
-    wz : float
-        Angular velocity about z [rad/s].
+    vx, vy, wz : float
+        Velocity along x and y [m/s], and the yaw rate [rad/s] (counter-clockwise
+        positive).
 
     Returns
     -------
@@ -146,7 +148,7 @@ def planar_twist(vx: float, vy: float, wz: float) -> Twist:
     return _build.planar_twist(vx, vy, wz)
 
 
-def model_state_msg(ns: int, x, model: str, n_links: int, frame_id: str = 'world'
+def model_state_msg(ns: int, x: ArrayLike, model: str, n_links: int, frame_id: str = 'world'
                     ) -> JointState:
     """
     Return the full plant state ``x`` as a ``sensor_msgs/JointState`` (``model_state``).
@@ -156,7 +158,8 @@ def model_state_msg(ns: int, x, model: str, n_links: int, frame_id: str = 'world
     ns : int
         Stamp [ns].
     x : array_like, shape (2N + 4,)
-        The plant state; see :func:`~.fields.model_state_fields`.
+        The plant state of (4) or (7), positions then velocities [SI, rad]; see
+        :func:`~.fields.model_state_fields`.
     model : {'complex', 'simplified'}
         The plant model (the names, :func:`~.fields.state_names`).
     n_links : int
@@ -173,7 +176,8 @@ def model_state_msg(ns: int, x, model: str, n_links: int, frame_id: str = 'world
     return _build.joint_state(ns, frame_id, *model_state_fields(x, model, n_links))
 
 
-def joint_state_msg(ns: int, phi, phidot, effort, n_joints: int = None) -> JointState:
+def joint_state_msg(ns: int, phi: ArrayLike, phidot: ArrayLike, effort: ArrayLike,
+                    n_joints: Optional[int] = None) -> JointState:
     """
     ``joint_states``: position phi [rad], velocity phidot [rad/s], effort u [N m].
 
@@ -182,7 +186,8 @@ def joint_state_msg(ns: int, phi, phidot, effort, n_joints: int = None) -> Joint
     ns : int
         Stamp [ns].
     phi, phidot, effort : array_like, shape (N - 1,)
-        See :func:`~.fields.joint_state_fields`.
+        Joint angles [rad], rates [rad/s] and applied torques u of (4) [N m] (effort
+        may be empty); see :func:`~.fields.joint_state_fields` for the signs.
     n_joints : int, optional
         N - 1 for the names; default ``len(phi)``.
 
@@ -195,7 +200,7 @@ def joint_state_msg(ns: int, phi, phidot, effort, n_joints: int = None) -> Joint
     return _build.joint_state(ns, '', *joint_state_fields(phi, phidot, effort, n_joints))
 
 
-def command_msg(ns: int, u) -> JointState:
+def command_msg(ns: int, u: ArrayLike) -> JointState:
     """
     ``joint_commands``: a JointState with effort = u, stamped with the answered state's stamp.
 
@@ -204,7 +209,7 @@ def command_msg(ns: int, u) -> JointState:
     ns : int
         Stamp of the state the command answers [ns].
     u : array_like, shape (N - 1,)
-        Joint torques [N m] (or forces [N]).
+        Joint torques u of (4) [N m] (or forces of (7) [N]); u_i > 0 drives phi_i up.
 
     Returns
     -------
@@ -215,7 +220,8 @@ def command_msg(ns: int, u) -> JointState:
     return _build.joint_state(ns, '', *command_fields(u))
 
 
-def references_msg(ns: int, refs, step_ns: int = 0) -> JointTrajectory:
+def references_msg(ns: int, refs: Tuple[ArrayLike, ArrayLike, ArrayLike], step_ns: int = 0
+                   ) -> JointTrajectory:
     """
     (9)-(11) as ``trajectory_msgs/JointTrajectory``: one point, or one per tick ahead.
 
@@ -250,9 +256,10 @@ def pose_msg(ns: int, frame_id: str, x: float, y: float, yaw: float) -> PoseStam
     frame_id : str
         The header's frame.
     x, y : float
-        Position [m].
+        Position [m] (``cm_pose``: the CM p).
     yaw : float
-        Rotation about z [rad].
+        Rotation about z [rad], counter-clockwise from x (``cm_pose``: the heading
+        theta_bar, the mean link angle).
 
     Returns
     -------
@@ -275,9 +282,10 @@ def twist_msg(ns: int, frame_id: str, vx: float, vy: float, wz: float) -> TwistS
     frame_id : str
         The header's frame (the frame of the linear velocity).
     vx, vy : float
-        Linear velocity [m/s].
+        Linear velocity [m/s] in ``frame_id`` (``cm_velocity``: pdot in the world frame).
     wz : float
-        Angular velocity about z [rad/s].
+        Angular velocity about z [rad/s], counter-clockwise positive (``cm_velocity``:
+        the turn rate, d theta_bar / dt).
 
     Returns
     -------
@@ -289,7 +297,8 @@ def twist_msg(ns: int, frame_id: str, vx: float, vy: float, wz: float) -> TwistS
     return _build.twist_stamped(ns, frame_id, _build.planar_twist(vx, vy, wz))
 
 
-def pose_array_msg(ns: int, frame_id: str, positions, yaws) -> PoseArray:
+def pose_array_msg(ns: int, frame_id: str, positions: ArrayLike, yaws: ArrayLike
+                   ) -> PoseArray:
     """
     ``geometry_msgs/PoseArray`` of the link CMs and link angles (``link_poses``).
 
@@ -300,9 +309,9 @@ def pose_array_msg(ns: int, frame_id: str, positions, yaws) -> PoseArray:
     frame_id : str
         The header's frame.
     positions : array_like, shape (N, 2)
-        The links' centres of mass [m].
+        The links' centres of mass (X_i, Y_i) [m], tail (link 1) first.
     yaws : array_like, shape (N,)
-        The link angles theta_i [rad].
+        The link angles theta_i [rad], counter-clockwise from x.
 
     Returns
     -------

@@ -56,8 +56,18 @@ class Codec:
     ``twist(ns, frame_id, vx, vy, wz)``, ``pose_array(ns, frame_id, positions, yaws)``.
     Parsers (ConversionError on bad input): ``stamp_ns(msg)``, ``clock_ns(msg)``,
     ``model_state_from(msg)``, ``command_from(msg, n_joints)``,
-    ``references_from(msg)``, ``pose_from(msg)``. ``raw`` is the ``raw`` argument
-    of the node's subscriptions to these topics.
+    ``references_from(msg)``, ``pose_from(msg)``. Their parameters and results
+    are those of :mod:`snake_ros.transport.messages` and :mod:`snake_ros.transport.parse`
+    (stamps [ns], SI units, radians), with bytes in place of message objects when
+    ``raw``.
+
+    Parameters
+    ----------
+    raw : bool
+        True: the serialised twins (:data:`BUILDERS`, :data:`DECODERS`); False: the
+        message objects. Also the ``raw`` argument of the node's subscriptions to
+        these topics.
+
     """
 
     __slots__ = ('raw', 'clock', 'model_state', 'joint_state', 'command', 'references', 'pose',
@@ -72,7 +82,7 @@ class Codec:
             setattr(self, name, decoder if raw else decoder.fallback)
 
 
-def codec(node) -> Codec:
+def codec(node: object) -> Codec:
     """
     Return the :class:`Codec` of a node: serialised on the middleware, objects on a bus.
 
@@ -95,7 +105,7 @@ def codec(node) -> Codec:
     return Codec(raw=AVAILABLE and bus is None)
 
 
-def codec_for(publisher, default: Codec) -> Codec:
+def codec_for(publisher: object, default: Codec) -> Codec:
     """
     Return the :class:`Codec` for ``publisher``: serialised unless local subscribers want objects.
 
