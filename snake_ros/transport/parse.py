@@ -33,7 +33,9 @@ def model_state_from_msg(msg: JointState) -> Tuple[int, np.ndarray]:
     Returns
     -------
     tuple of (int, numpy.ndarray)
-        Stamp [ns] and x = [position, velocity], shape (2 len(position),).
+        Stamp [ns] and x = [position, velocity], shape (2 len(position),): the plant
+        state of (4) or (7) (SI units, radians), as :func:`~.fields.state_names`
+        names it.
 
     Raises
     ------
@@ -94,7 +96,8 @@ def command_from_msg(msg: JointState, n_joints: int) -> Tuple[int, np.ndarray]:
     Returns
     -------
     tuple of (int, numpy.ndarray)
-        Stamp [ns] and u [N m], shape (N - 1,).
+        Stamp [ns] and u, shape (N - 1,): joint torques of (4) [N m] (forces of (7)
+        [N]); u_i > 0 drives phi_i up.
 
     Raises
     ------
@@ -151,8 +154,8 @@ def references_from_msg(msg: JointTrajectory) -> Tuple[tuple, tuple]:
     -------
     tuple
         ``stamps``: the sim time of every point [ns], header stamp plus its
-        time_from_start; the three references [rad, rad/s, rad/s^2] with one row per
-        point, shape (H, N - 1).
+        time_from_start; the three references of (9)-(11) [rad, rad/s, rad/s^2]
+        with one row per point, shape (H, N - 1).
 
     Raises
     ------
