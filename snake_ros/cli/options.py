@@ -64,7 +64,7 @@ def add_coeff_arguments(parser):
     g.add_argument('--c1', type=positive_float, help='c1, resists link motion [kg/s]')
     g.add_argument('--c2', type=nonnegative_float, help='c2, propels [kg/(m s)]')
     g.add_argument('--c3', type=positive_float, help='c3, opposes rotation [1/s]')
-    g.add_argument('--c4', type=nonnegative_float, help='c4, induces rotation [1/(m s)]')
+    g.add_argument('--c4', type=nonnegative_float, help='c4, induces rotation [1/(m^2 s)]')
 
 
 def add_robot_arguments(parser):

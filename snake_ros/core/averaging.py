@@ -184,7 +184,16 @@ class Prediction:
     margin: float
 
     def to_dict(self) -> dict:
-        """Return the fields as a plain dict."""
+        """
+        Return the fields as a plain dict.
+
+        Returns
+        -------
+        dict
+            ``v_t``, ``v_n`` [m/s], ``v_theta`` [rad/s], ``k_delta``, ``stable``,
+            ``margin`` [kg/s], as the attributes.
+
+        """
         return dict(v_t=self.v_t, v_n=self.v_n, v_theta=self.v_theta, k_delta=self.k_delta,
                     stable=self.stable, margin=self.margin)
 

@@ -22,7 +22,21 @@ from .matrices import matrices
 from .params import SnakeParams
 
 ComplexState = namedtuple('ComplexState', 'theta p thetadot pdot')
-ComplexState.__doc__ = 'Named views (no copies) into a complex-model state vector.'
+ComplexState.__doc__ = """
+Named views (no copies) into a complex-model state vector (4), from :func:`state_views`.
+
+Attributes
+----------
+theta : numpy.ndarray, shape (..., N)
+    Link angles theta_i to the global x axis [rad], counter-clockwise positive, link 1
+    the tail.
+p : numpy.ndarray, shape (..., 2)
+    The robot's CM (p_x, p_y) [m].
+thetadot : numpy.ndarray, shape (..., N)
+    Link angular velocities [rad/s].
+pdot : numpy.ndarray, shape (..., 2)
+    CM velocity [m/s], global frame.
+"""
 
 
 def state_views(x: np.ndarray, n_links: int) -> ComplexState:
@@ -405,7 +419,7 @@ def accelerations(x: ArrayLike, u: ArrayLike,
 
 def rhs(t: float, x: np.ndarray, u: ArrayLike, params: SnakeParams) -> np.ndarray:
     """
-    Time derivative of the complex-model state: f(t, x, u, params).
+    Time derivative of the complex-model state (4): f(t, x, u, params).
 
     Parameters
     ----------
@@ -414,13 +428,15 @@ def rhs(t: float, x: np.ndarray, u: ArrayLike, params: SnakeParams) -> np.ndarra
     x : ndarray, shape (2N + 4,)
         Complex-model state (theta [rad], p [m], thetadot [rad/s], pdot [m/s]).
     u : ndarray, shape (N - 1,)
-        Joint torques [N m], held constant by the caller.
+        Joint torques [N m], held constant by the caller; u_i acts +u_i on link i + 1
+        and -u_i on link i (generalised force -D^T u).
     params : SnakeParams
         The robot.
 
     Returns
     -------
     ndarray, shape (2N + 4,)
+        dx/dt = (thetadot, pdot, thetaddot [rad/s^2], pddot [m/s^2]).
 
     """
     n = params.n_links

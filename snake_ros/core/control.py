@@ -32,7 +32,23 @@ LAWS = ('linearizing', 'simplified', 'pd')
 
 @dataclass(frozen=True)
 class PDGains(FrozenParams):
-    """Torque-level PD + feedforward gains [N m/rad], [N m s/rad], [N m s^2/rad]."""
+    """
+    Gains of the model-free ``pd`` law (torque PD with feedforward).
+
+    u = kp (phi_ref - phi) + kd (phidot_ref - phidot) + kff phiddot_ref. The units are
+    those of the complex model (torques from angles); for the simplified model read
+    [N/m], [N s/m], [N s^2/m] (forces from displacements).
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain [N m/rad], >= 0.
+    kd : float
+        Derivative gain [N m s/rad], >= 0.
+    kff : float
+        Feedforward gain on the reference acceleration [N m s^2/rad], >= 0.
+
+    """
 
     kp: float = 2.0
     kd: float = 0.5
@@ -50,7 +66,8 @@ def joint_state(x: np.ndarray, model: str, n_links: int) -> tuple[np.ndarray, np
     Parameters
     ----------
     x : ndarray, shape (2N + 4,)
-        Plant state of ``model``.
+        Plant state of ``model``: (theta, p, thetadot, pdot) of (4) or (phi, theta,
+        p, v_phi, v_theta, v_t, v_n) of (7).
     model : str
         ``'complex'`` (4) (joint angles [rad], rates [rad/s]) or ``'simplified'``
         (7) (joint displacements [m], rates [m/s]).
@@ -60,6 +77,8 @@ def joint_state(x: np.ndarray, model: str, n_links: int) -> tuple[np.ndarray, np
     Returns
     -------
     phi, phidot : ndarray, shape (N-1,)
+        phi_i = theta_{i+1} - theta_i [rad] (counter-clockwise positive) and its rate
+        [rad/s]; the prismatic joints' [m] and [m/s] for (7).
 
     """
     if model == 'complex':
@@ -84,7 +103,7 @@ def linearizing_torques(x: ArrayLike, ubar: ArrayLike,
     Parameters
     ----------
     x : array_like, shape (2N + 4,)
-        Complex-model state.
+        Complex-model state (4): theta [rad], p [m], thetadot [rad/s], pdot [m/s].
     ubar : array_like, shape (N - 1,)
         Desired joint accelerations [rad/s^2].
     model_params : SnakeParams
@@ -139,19 +158,20 @@ def compute_input(law: str, x: ArrayLike, refs: tuple, model_params: SnakeParams
     x : ndarray, shape (2N + 4,)
         Complex-model state for 'linearizing' and 'pd'; simplified-model state
         for 'simplified'.
-    refs : tuple of ndarray
-        (phi_ref, phidot_ref, phiddot_ref).
+    refs : tuple of 3 ndarray, each shape (N - 1,)
+        (phi_ref, phidot_ref, phiddot_ref) of (9)-(11): [rad], [rad/s], [rad/s^2]
+        ([m], [m/s], [m/s^2] for the simplified model).
     model_params : SnakeParams
-        The controller's model of the robot.
-    gains : ControllerGains
-        kp, kd of (12).
-    pd_gains : PDGains
-        Gains of the 'pd' law.
-    coeffs : SimplifiedCoeffs
-        c1..c4 for law (8).
+        The controller's model of the robot (may differ from the plant's).
+    gains : ControllerGains, optional
+        k_p, k_d of (12); default the paper's (20, 5).
+    pd_gains : PDGains, optional
+        Gains of the 'pd' law; default ``PDGains()``.
+    coeffs : SimplifiedCoeffs, optional
+        c1..c4 for law (8) ('simplified' only).
     limit : float
-        Input saturation [N m] or [N].
-    model : str
+        Input saturation |u_i| <= ``limit`` [N m] or [N]; inf: none.
+    model : {'complex', 'simplified'}
         The plant model whose state ``x`` is, for the 'pd' law.
 
     Returns
@@ -172,6 +192,24 @@ class Law:
     from one state to the next (the compiled law's data, gains as floats, sizes) is
     prepared once, for a controller that evaluates the law every control period.
     Calling it is :func:`compute_input` (which builds one for each call).
+
+    Parameters
+    ----------
+    law : {'linearizing', 'simplified', 'pd'}
+        The law (:data:`LAWS`): (12) with the complex model's partial feedback
+        linearisation, (12) with law (8), or the model-free torque PD.
+    model_params : SnakeParams
+        The controller's model of the robot (may differ from the plant's).
+    gains : ControllerGains, optional
+        k_p, k_d of (12); default the paper's (20, 5).
+    pd_gains : PDGains, optional
+        Gains of the 'pd' law; default ``PDGains()``.
+    coeffs : SimplifiedCoeffs, optional
+        c1..c4 for law (8) ('simplified' only).
+    limit : float
+        Input saturation |u_i| <= ``limit`` [N m] or [N]; inf: none.
+    model : {'complex', 'simplified'}
+        The plant model whose state the 'pd' law reads.
 
     Raises
     ------

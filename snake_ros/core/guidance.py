@@ -29,8 +29,14 @@ from dataclasses import dataclass, field
 import math
 import os
 import time
+from typing import Optional, Sequence, Tuple, TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
+
+if TYPE_CHECKING:  # the annotations only: importing control loads numba
+    from .control import PDGains
+    from .params import ControllerGains, GaitParams, SnakeParams
 
 MIN_SEGMENT_LENGTH = 1e-6  # [m]: a segment shorter than this has no direction
 
@@ -68,7 +74,7 @@ class Path:
     starts: np.ndarray = field(repr=False)
 
     @classmethod
-    def from_points(cls, points):
+    def from_points(cls, points: ArrayLike) -> 'Path':
         """
         Validate waypoints and build the path.
 
@@ -77,6 +83,11 @@ class Path:
         points : array_like, shape (k, 2)
             Waypoints (x, y) [m], k >= 2, finite, consecutive ones apart by at
             least :data:`MIN_SEGMENT_LENGTH`.
+
+        Returns
+        -------
+        Path
+            With read-only arrays.
 
         Raises
         ------
@@ -114,30 +125,55 @@ class Path:
         return cls(pts, tangents, lengths, angles, starts)
 
     @property
-    def n_segments(self):
+    def n_segments(self) -> int:
         """Number of segments k - 1."""
         return len(self.lengths)
 
     @property
-    def length(self):
+    def length(self) -> float:
         """Total length [m]."""
         return float(self.starts[-1] + self.lengths[-1])
 
-    def distance(self, p):
-        """Distance [m] from the points ``p`` (..., 2) to the polyline (its nearest segment)."""
+    def distance(self, p: ArrayLike) -> np.ndarray:
+        """
+        Return the distance from the points ``p`` to the polyline (its nearest segment).
+
+        Parameters
+        ----------
+        p : array_like, shape (..., 2)
+            Points (x, y) [m].
+
+        Returns
+        -------
+        numpy.ndarray, shape (...)
+            Distances [m], >= 0.
+
+        """
         p = np.asarray(p, float)
         d = p[..., None, :] - self.points[:-1]
         s = np.clip(np.einsum('...kj,kj->...k', d, self.tangents), 0.0, self.lengths)
         gap = d - s[..., None] * self.tangents
         return np.sqrt(np.einsum('...kj,...kj->...k', gap, gap)).min(axis=-1)
 
-    def errors(self, segment, p):
+    def errors(self, segment: int, p: Sequence[float]) -> Tuple[float, float]:
         """
         Return (s, e) of the point ``p`` on segment ``segment``.
 
-        s [m] is the along-track position from the segment's start (negative
-        before it, beyond its length after it), e [m] the signed cross-track
-        error, positive when p is left of the segment (seen along it).
+        Parameters
+        ----------
+        segment : int
+            Segment k (0-based), from waypoint k to k + 1.
+        p : sequence of 2 float
+            The point (x, y) [m], usually the CM.
+
+        Returns
+        -------
+        s, e : float
+            s [m], the along-track position t_k . (p - a_k) from the segment's start
+            (negative before it, beyond its length after it); e [m], the signed
+            cross-track error n_k . (p - a_k), positive when p is left of the segment
+            (seen along it).
+
         """
         ax, ay = self.points[segment].tolist()
         tx, ty = self.tangents[segment].tolist()
@@ -145,9 +181,18 @@ class Path:
         return tx * dx + ty * dy, tx * dy - ty * dx
 
 
-def parse_waypoints(text):
+def parse_waypoints(text: str) -> Path:
     """
     Parse ``'X1,Y1 X2,Y2 ...'`` (metres; pairs separated by blanks or ';') into a Path.
+
+    Parameters
+    ----------
+    text : str
+        The waypoints (x, y) [m], in order.
+
+    Returns
+    -------
+    Path
 
     Raises
     ------
@@ -168,9 +213,19 @@ def parse_waypoints(text):
     return Path.from_points(points)
 
 
-def load_path_file(filename):
+def load_path_file(filename: str) -> Path:
     """
     Read a path from a YAML file: a list of [x, y] pairs, or a mapping with ``waypoints``.
+
+    Parameters
+    ----------
+    filename : str or path-like
+        The YAML file; ``waypoints`` may also be a string as :func:`parse_waypoints`
+        takes. Coordinates in metres.
+
+    Returns
+    -------
+    Path
 
     Raises
     ------
@@ -207,16 +262,47 @@ def load_path_file(filename):
         raise PathError(f'path file {filename!r}: {exc}') from None
 
 
-def path_from_argument(text):
-    """Return the Path of a ``--path`` argument: a YAML file if one is named so, else pairs."""
+def path_from_argument(text: str) -> Path:
+    """
+    Return the Path of a ``--path`` argument: a YAML file if one is named so, else pairs.
+
+    Parameters
+    ----------
+    text : str
+        A file name ending in ``.yaml``/``.yml`` or naming an existing file
+        (:func:`load_path_file`), else waypoints (:func:`parse_waypoints`) [m].
+
+    Returns
+    -------
+    Path
+
+    Raises
+    ------
+    PathError
+        As :func:`load_path_file` or :func:`parse_waypoints`.
+
+    """
     text = str(text).strip()
     if text.lower().endswith(('.yaml', '.yml')) or os.path.isfile(text):
         return load_path_file(text)
     return parse_waypoints(text)
 
 
-def path_to_text(path):
-    """Return the ``'X1,Y1 X2,Y2 ...'`` form of a path (exact: repr of the doubles)."""
+def path_to_text(path: Path) -> str:
+    """
+    Return the ``'X1,Y1 X2,Y2 ...'`` form of a path (exact: repr of the doubles).
+
+    Parameters
+    ----------
+    path : Path
+        Any path.
+
+    Returns
+    -------
+    str
+        What :func:`parse_waypoints` reads back to the same waypoints [m].
+
+    """
     return ' '.join(f'{float(x)!r},{float(y)!r}' for x, y in path.points)
 
 
@@ -291,7 +377,9 @@ class LOSGuidance:
     Parameters
     ----------
     path : Path
+        The path, in the frame of the CM pose [m].
     params : GuidanceParams, optional
+        Look-ahead distance Delta and acceptance radius R; default ``GuidanceParams()``.
 
     Attributes
     ----------
@@ -302,7 +390,7 @@ class LOSGuidance:
 
     """
 
-    def __init__(self, path, params=None):
+    def __init__(self, path: Path, params: Optional[GuidanceParams] = None) -> None:
         self.path = path
         self.params = params or GuidanceParams()
         self.segment = 0
@@ -314,9 +402,20 @@ class LOSGuidance:
         return (s >= float(self.path.lengths[k]) or math.hypot(float(p[0]) - ex, float(p[1]) - ey)
                 <= self.params.acceptance_radius)
 
-    def update(self, p):
+    def update(self, p: Sequence[float]) -> GuidanceOutput:
         """
-        Advance the active segment for the CM position ``p`` (x, y) [m]; return the output.
+        Advance the active segment for the CM position ``p``; return the LOS output.
+
+        Parameters
+        ----------
+        p : sequence of 2 float
+            The CM position (x, y) [m] in the path's frame.
+
+        Returns
+        -------
+        GuidanceOutput
+            theta_ref [rad] (counter-clockwise from x), e [m] (> 0 left of the
+            path), the active segment, s [m], progress [m], done.
 
         Raises
         ------
@@ -340,12 +439,26 @@ class LOSGuidance:
         return GuidanceOutput(theta_ref, e, k, s, progress, self.done)
 
 
-def wrap_angle(a):
-    """Wrap an angle [rad] to [-pi, pi) (as :func:`snake_ros.transport.convert.wrap_angle`)."""
+def wrap_angle(a: float) -> float:
+    """
+    Wrap an angle to [-pi, pi) (as :func:`snake_ros.transport.convert.wrap_angle`).
+
+    Parameters
+    ----------
+    a : float
+        Angle [rad].
+
+    Returns
+    -------
+    float
+        ``a`` plus a multiple of 2 pi, in [-pi, pi) [rad].
+
+    """
     return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
-def heading_offset(heading_ref, heading, k_theta, max_offset):
+def heading_offset(heading_ref: float, heading: float, k_theta: float, max_offset: float
+                   ) -> float:
     """
     Return the gait's heading control phi0 = clip(k_theta wrap(theta_ref - theta_bar), +-bound).
 
@@ -375,6 +488,12 @@ class GuidedRun:
 
     Attributes
     ----------
+    snake : SnakeParams
+        The robot.
+    path : Path
+        The path followed.
+    params : GuidanceParams
+        Look-ahead distance and acceptance radius.
     t : ndarray, shape (K+1,)
         Tick times t_k = k dt [s].
     x : ndarray, shape (K+1, 2N + 4)
@@ -386,6 +505,11 @@ class GuidedRun:
         Active segment at each tick.
     done : ndarray of bool, shape (K+1,)
         The path's end reached at or before each tick.
+    wall_time : float
+        Wall time of the loop [s].
+    meta : dict
+        How it was run: method, dt [s], k_theta, max_offset [rad], the gait, and
+        the law and tolerances (or the stick-slip step [s]).
 
     """
 
@@ -403,7 +527,7 @@ class GuidedRun:
     meta: dict = field(default_factory=dict)
 
     @property
-    def p(self):
+    def p(self) -> np.ndarray:
         """CM positions, shape (K+1, 2) [m]."""
         n = self.snake.n_links
         return self.x[:, n:n + 2]
@@ -412,8 +536,28 @@ class GuidedRun:
 GUIDED_METHODS = ('auto', 'held', 'stick-slip')
 
 
-def resolve_guided_method(snake, method='auto'):
-    """Return the plant method of :func:`run_guided`: 'auto' is stick-slip for exact Coulomb."""
+def resolve_guided_method(snake: 'SnakeParams', method: str = 'auto') -> str:
+    """
+    Return the plant method of :func:`run_guided`: 'auto' is stick-slip for exact Coulomb.
+
+    Parameters
+    ----------
+    snake : SnakeParams
+        The robot (its friction model and ``coulomb_eps``).
+    method : {'auto', 'held', 'stick-slip'}
+        The method asked for.
+
+    Returns
+    -------
+    str
+        ``'held'`` or ``'stick-slip'``.
+
+    Raises
+    ------
+    ValueError
+        For an unknown ``method``.
+
+    """
     if method not in GUIDED_METHODS:
         raise ValueError(f'method must be one of {GUIDED_METHODS}, got {method!r}')
     if method != 'auto':
@@ -423,9 +567,13 @@ def resolve_guided_method(snake, method='auto'):
     return 'held'
 
 
-def run_guided(path, snake=None, gait=None, gains=None, params=None, k_theta=0.5,
-               max_offset=math.radians(30.0), duration=60.0, dt=0.01, law='linearizing',
-               rtol=1e-8, atol=1e-10, pd_gains=None, method='held', step=2e-3):
+def run_guided(path: Path, snake: Optional['SnakeParams'] = None,
+               gait: Optional['GaitParams'] = None, gains: Optional['ControllerGains'] = None,
+               params: Optional[GuidanceParams] = None, k_theta: float = 0.5,
+               max_offset: float = math.radians(30.0), duration: float = 60.0,
+               dt: float = 0.01, law: str = 'linearizing', rtol: float = 1e-8,
+               atol: float = 1e-10, pd_gains: Optional['PDGains'] = None, method: str = 'held',
+               step: float = 2e-3) -> GuidedRun:
     """
     Run the guided closed loop offline, sampled as the node set runs it in lockstep.
 
@@ -470,6 +618,14 @@ def run_guided(path, snake=None, gait=None, gains=None, params=None, k_theta=0.5
     Returns
     -------
     GuidedRun
+
+    Raises
+    ------
+    ValueError
+        For a ``dt``, ``duration`` or ``step`` that is not finite and positive, or
+        the stick-slip method without Coulomb friction.
+    FloatingPointError
+        If a stick-slip period fails.
 
     """
     from . import kernels
@@ -575,7 +731,7 @@ def _stick_slip_stepper(snake, gait, gains, dt, step, x0):
     return advance
 
 
-def settling(t, e, threshold):
+def settling(t: ArrayLike, e: ArrayLike, threshold: float) -> dict:
     """
     Settling time and residual oscillation of a cross-track error signal.
 

@@ -8,29 +8,74 @@ Section VI values (Liljebaeck et al., IROS 2010), listed in the README.
 from collections.abc import Mapping
 from dataclasses import asdict, dataclass, fields, replace
 import math
-from typing import Any
+from typing import Any, Type, TypeVar
 
 FRICTION_MODELS = ('viscous', 'coulomb')
 
+_P = TypeVar('_P', bound='FrozenParams')
 
-def check_finite(obj) -> None:
-    """Raise ValueError if a float field of the dataclass ``obj`` is not finite."""
+
+def check_finite(obj: object) -> None:
+    """
+    Raise ValueError if a float field of the dataclass ``obj`` is not finite.
+
+    Parameters
+    ----------
+    obj : dataclass instance
+        The parameters to check (every field whose value is a float).
+
+    Raises
+    ------
+    ValueError
+        Naming the first field that is NaN or infinite.
+
+    """
     for f in fields(obj):
         value = getattr(obj, f.name)
         if isinstance(value, float) and not math.isfinite(value):
             raise ValueError(f'{type(obj).__name__}.{f.name} must be finite, got {value!r}')
 
 
-def check_positive(obj, *names: str) -> None:
-    """Raise ValueError unless the fields ``names`` of ``obj`` are > 0."""
+def check_positive(obj: object, *names: str) -> None:
+    """
+    Raise ValueError unless the fields ``names`` of ``obj`` are > 0.
+
+    Parameters
+    ----------
+    obj : dataclass instance
+        The parameters to check.
+    *names : str
+        The fields that must be strictly positive.
+
+    Raises
+    ------
+    ValueError
+        Naming the first field that is not (NaN included).
+
+    """
     for name in names:
         value = getattr(obj, name)
         if not value > 0.0:
             raise ValueError(f'{type(obj).__name__}.{name} must be > 0, got {value!r}')
 
 
-def check_nonnegative(obj, *names: str) -> None:
-    """Raise ValueError unless the fields ``names`` of ``obj`` are >= 0."""
+def check_nonnegative(obj: object, *names: str) -> None:
+    """
+    Raise ValueError unless the fields ``names`` of ``obj`` are >= 0.
+
+    Parameters
+    ----------
+    obj : dataclass instance
+        The parameters to check.
+    *names : str
+        The fields that must not be negative.
+
+    Raises
+    ------
+    ValueError
+        Naming the first field that is negative (or NaN).
+
+    """
     for name in names:
         value = getattr(obj, name)
         if not value >= 0.0:
@@ -41,11 +86,19 @@ class FrozenParams:
     """Mixin: conversion to and from plain dicts, and functional updates."""
 
     def to_dict(self) -> dict:
-        """Return the parameters as a plain ``dict`` (JSON/YAML friendly; SI, radians)."""
+        """
+        Return the parameters as a plain ``dict`` (JSON/YAML friendly).
+
+        Returns
+        -------
+        dict
+            Field name -> value, in the fields' units (SI, radians).
+
+        """
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, data: Mapping[str, Any]):
+    def from_dict(cls: Type[_P], data: Mapping[str, Any]) -> _P:
         """
         Build from a mapping of field names (SI, radians); missing fields keep their defaults.
 
@@ -85,8 +138,27 @@ class FrozenParams:
                 kwargs[f.name] = value
         return cls(**kwargs)
 
-    def replace(self, **changes: Any):
-        """Return a copy with ``changes`` (field name -> value) applied, validated again."""
+    def replace(self: _P, **changes: Any) -> _P:
+        """
+        Return a copy with ``changes`` applied, validated again.
+
+        Parameters
+        ----------
+        **changes
+            Field name -> new value (SI, radians).
+
+        Returns
+        -------
+        FrozenParams
+            A new instance of the same class.
+
+        Raises
+        ------
+        ValueError
+            If a new value is invalid (as the constructor checks); TypeError for an
+            unknown field.
+
+        """
         return replace(self, **changes)
 
 
@@ -195,7 +267,20 @@ class GaitParams(FrozenParams):
 
 @dataclass(frozen=True)
 class ControllerGains(FrozenParams):
-    """Gains of the joint law (12): ubar = phiddot_ref + kd e' + kp e."""
+    """
+    Gains of the joint law (12).
+
+    ubar = phiddot_ref + k_d (phidot_ref - phidot) + k_p (phi_ref - phi), so that the
+    joint error e = phi_ref - phi obeys e'' + k_d e' + k_p e = 0 (13).
+
+    Parameters
+    ----------
+    kp : float
+        Proportional gain k_p [1/s^2], > 0 (paper: 20).
+    kd : float
+        Derivative gain k_d [1/s], > 0 (paper: 5).
+
+    """
 
     kp: float = 20.0
     kd: float = 5.0
@@ -210,11 +295,22 @@ class SimplifiedCoeffs(FrozenParams):
     """
     Friction coefficients c1..c4 of the simplified model (7).
 
-    c1 [kg/s] resists link motion, c2 [kg/(m s)] propels, c3 [1/s] opposes
-    rotation and c4 [1/(m s)] induces rotation. The defaults are
-    illustrative values of the order Liljebaeck et al. use for the simplified
-    model; the paper (IROS 2010) gives none. For predictions about the
-    complex model, fit them (``snake_ros.core.fitting.fit_coefficients``).
+    The defaults are illustrative values of the order Liljebaeck et al. use for the
+    simplified model; the paper (IROS 2010) gives none. For predictions about the
+    complex model, fit them (``snake_ros.core.fitting.fit_coefficients``). The units
+    follow from (7e)-(7h), with the joint coordinates phi in metres.
+
+    Parameters
+    ----------
+    c1 : float
+        Resists link motion [kg/s], > 0: the -(c1/m) v terms of (7e), (7g), (7h).
+    c2 : float
+        Propels [kg/(m s)], >= 0: the c2 terms of (7e), (7g), (7h).
+    c3 : float
+        Opposes rotation [1/s], > 0: -c3 v_theta in (7f).
+    c4 : float
+        Induces rotation [1/(m^2 s)], >= 0: (c4 / (N - 1)) v_t ebar^T phi in (7f).
+
     """
 
     c1: float = 0.45

@@ -98,7 +98,8 @@ class Plant:
         Parameters
         ----------
         x : array_like, shape (2N + 4,)
-            State of the model at ``t``.
+            State of the model at ``t``: (theta, p, thetadot, pdot) of (4), or
+            (phi, theta, p, v_phi, v_theta, v_t, v_n) of (7); SI units, radians.
         u : array_like, shape (N - 1,)
             Input held over the period: joint torques [N m] (complex model) or
             forces [N] (simplified model).
@@ -145,7 +146,7 @@ class Plant:
         Parameters
         ----------
         x : array_like, shape (2N + 4,)
-            State of the model.
+            State of the model, (4) or (7).
 
         Raises
         ------
@@ -181,15 +182,16 @@ class Plant:
         Parameters
         ----------
         x : array_like, shape (2N + 4,)
-            State of the model.
+            State of the model, (4) or (7).
 
         Returns
         -------
         dict
-            ``phi``, ``phidot`` (N-1), ``cm`` (2), ``heading`` [rad],
-            ``cm_velocity`` (2, global frame), ``turn_rate`` [rad/s], and for
-            the complex model ``theta`` (N); ``link_positions`` (N, 2), for the
-            simplified model a display layout.
+            ``phi``, ``phidot`` (N-1) [rad, rad/s] ([m, m/s] for (7)), ``cm`` (2)
+            [m], ``heading`` [rad] (the mean link angle, counter-clockwise from x),
+            ``cm_velocity`` (2, global frame) [m/s], ``turn_rate`` [rad/s], and for
+            the complex model ``theta`` (N) [rad]; ``link_positions`` (N, 2) [m],
+            for the simplified model a display layout.
 
         """
         n = self.n_links

@@ -19,7 +19,24 @@ from .matrices import matrices
 from .params import SimplifiedCoeffs
 
 SimplifiedState = namedtuple('SimplifiedState', 'phi theta p v_phi v_theta v_t v_n')
-SimplifiedState.__doc__ = 'Named views (no copies) into a simplified-model state vector.'
+SimplifiedState.__doc__ = """
+Named views (no copies) into a simplified-model state vector (7), from :func:`state_views`.
+
+Attributes
+----------
+phi : numpy.ndarray, shape (..., N - 1)
+    Joint coordinates: the lateral displacements between neighbouring links [m].
+theta : numpy.ndarray, shape (...)
+    Heading [rad], counter-clockwise from the global x axis.
+p : numpy.ndarray, shape (..., 2)
+    CM (p_x, p_y) [m], global frame.
+v_phi : numpy.ndarray, shape (..., N - 1)
+    Joint velocities [m/s].
+v_theta : numpy.ndarray, shape (...)
+    Turn rate [rad/s], counter-clockwise positive.
+v_t, v_n : numpy.ndarray, shape (...)
+    CM velocity in the robot frame, tangential (forward) and normal [m/s].
+"""
 
 
 def state_views(x: np.ndarray, n_links: int) -> SimplifiedState:
@@ -129,7 +146,8 @@ def linearizing_forces(x: ArrayLike, ubar: ArrayLike, n_links: int,
     Parameters
     ----------
     x : array_like, shape (2N + 4,)
-        Simplified-model state.
+        Simplified-model state (7): phi [m], theta [rad], p [m], v_phi [m/s],
+        v_theta [rad/s], v_t, v_n [m/s].
     ubar : array_like, shape (N - 1,)
         Desired joint accelerations [m/s^2], for example from (12).
     n_links : int

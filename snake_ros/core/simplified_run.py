@@ -99,6 +99,16 @@ class SimplifiedRun:
     transient : float
         Default start [s] of the cycle averages in :meth:`summary`.
 
+    Parameters
+    ----------
+    n_links, gait, gains, coeffs, mass, t, x, phi_ref, wall_time, transient
+        The attributes above.
+    sol : scipy.integrate OdeResult
+        ``solve_ivp``'s result (dense output), for ``nfev``, ``n_steps`` and
+        ``status``.
+    meta : dict, optional
+        How the run was made, for the records.
+
     """
 
     model = 'simplified'
@@ -177,7 +187,15 @@ class SimplifiedRun:
         return 2.0 * math.pi / self.gait.omega
 
     def average_velocity(self) -> float:
-        """Return the average velocity (30): |p(T) - p(0)| / T [m/s]."""
+        """
+        Return the average velocity (30) of the run.
+
+        Returns
+        -------
+        float
+            vbar = |p(T) - p(0)| / T [m/s], T the simulated time.
+
+        """
         return float(np.linalg.norm(self.p[-1] - self.p[0]) / self.duration)
 
     def tracking_error_max(self, after: float = 0.0) -> float:

@@ -38,10 +38,17 @@ class RunResult:
 
     Attributes
     ----------
+    snake : SnakeParams
+        The robot.
+    gait : GaitParams
+        The gait (9): alpha, phi0 [rad], omega [rad/s], delta [rad].
+    gains : ControllerGains
+        k_p, k_d of (12).
     t : ndarray, shape (k,)
         Sample times [s].
     x : ndarray, shape (k, 2N + 4)
-        Complex-model states at ``t`` (theta, p, thetadot, pdot).
+        Complex-model states (4) at ``t``: theta [rad], p [m], thetadot [rad/s],
+        pdot [m/s].
     phi_ref : ndarray, shape (k, N-1)
         Joint references (9) at ``t`` [rad].
     nfev : int
@@ -52,6 +59,8 @@ class RunResult:
         Wall time of the integration [s].
     status : int
         0 on success; negative when the integration stopped early.
+    meta : dict
+        How the run was made (method, tolerances, ...), for the records.
 
     """
 
@@ -99,7 +108,15 @@ class RunResult:
         return float(self.t[-1] - self.t[0])
 
     def average_velocity(self) -> float:
-        """Return the average velocity (30): |p(T) - p(0)| / T [m/s]."""
+        """
+        Return the average velocity (30) of the run.
+
+        Returns
+        -------
+        float
+            vbar = |p(T) - p(0)| / T [m/s], T the simulated time.
+
+        """
         return float(np.linalg.norm(self.p[-1] - self.p[0]) / self.duration)
 
     def tracking_error_max(self, after: float = 0.0) -> float:
@@ -121,7 +138,18 @@ class RunResult:
         return float(np.max(np.abs(self.phi_ref[sel] - self.phi[sel])))
 
     def summary(self) -> dict:
-        """Return the JSON-friendly summary the CLI prints (SI units, radians)."""
+        """
+        Return the JSON-friendly summary the CLI prints.
+
+        Returns
+        -------
+        dict
+            ``average_velocity`` (30) [m/s], ``final_cm`` [m], ``final_heading``
+            (the mean link angle) [rad], ``tracking_error_max`` [rad], the solver's
+            ``rhs_evaluations``, ``steps``, ``rejected_steps``, ``wall_time_s`` [s]
+            and ``status``.
+
+        """
         return dict(
             average_velocity=self.average_velocity(),
             final_cm=[float(v) for v in self.p[-1]],
@@ -391,7 +419,7 @@ def plain_closed_loop_rhs(t: float, x: np.ndarray, snake: SnakeParams, gait: Gai
     t : float
         Time [s] (gait phase omega t).
     x : ndarray, shape (2N + 4,)
-        Complex-model state.
+        Complex-model state (4): theta [rad], p [m], thetadot [rad/s], pdot [m/s].
     snake : SnakeParams
         The robot (plant and controller model).
     gait : GaitParams

@@ -84,7 +84,7 @@ SPECS = {
     'c1': Spec(_DEF_COEFFS.c1, 'simplified model c1 [kg/s]', 1e-9, BIG),
     'c2': Spec(_DEF_COEFFS.c2, 'simplified model c2 [kg/(m s)]', 0.0, BIG),
     'c3': Spec(_DEF_COEFFS.c3, 'simplified model c3 [1/s]', 1e-9, BIG),
-    'c4': Spec(_DEF_COEFFS.c4, 'simplified model c4 [1/(m s)]', 0.0, BIG),
+    'c4': Spec(_DEF_COEFFS.c4, 'simplified model c4 [1/(m^2 s)]', 0.0, BIG),
     # sim_node
     'model': Spec('complex', 'plant model: complex (4) or simplified (7)',
                   choices=('complex', 'simplified')),

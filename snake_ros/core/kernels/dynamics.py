@@ -125,7 +125,7 @@ def mass_matrix_factor(x: np.ndarray, data: tuple, M: np.ndarray, r: np.ndarray)
     Parameters
     ----------
     x : ndarray, shape (2N + 4,)
-        Complex-model state.
+        Complex-model state (4): theta [rad], p [m], thetadot [rad/s], pdot [m/s].
     data : tuple
         ``(par, K, V, Dbar, vec, work)`` of :func:`~.packing.full_data`.
     M : ndarray, shape (N, N)

@@ -18,7 +18,7 @@ def linearizing_torques(x: np.ndarray, ubar: np.ndarray, data: tuple, out: np.nd
     Parameters
     ----------
     x : ndarray, shape (2N + 4,)
-        Complex-model state.
+        Complex-model state (4): theta [rad], p [m], thetadot [rad/s], pdot [m/s].
     ubar : ndarray, shape (N - 1,)
         Desired joint accelerations [rad/s^2].
     data : tuple
@@ -100,7 +100,7 @@ def linearizing_law12(x: np.ndarray, phi_ref: np.ndarray, phid_ref: np.ndarray,
     Parameters
     ----------
     x : ndarray, shape (2N + 4,)
-        Complex-model state.
+        Complex-model state (4): theta [rad], p [m], thetadot [rad/s], pdot [m/s].
     phi_ref, phid_ref, phidd_ref : ndarray, shape (N - 1,)
         References (9)-(11) [rad], [rad/s], [rad/s^2].
     kp, kd : float

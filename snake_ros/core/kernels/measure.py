@@ -16,7 +16,7 @@ def complex_speeds(x: np.ndarray, n: int) -> tuple[bool, float, float]:
     Parameters
     ----------
     x : ndarray, shape (2N + 4,)
-        Complex-model state.
+        Complex-model state (4): theta [rad], p [m], thetadot [rad/s], pdot [m/s].
     n : int
         Number of links N.
 
@@ -50,7 +50,7 @@ def mean_heading(x: np.ndarray, n: int) -> float:
     Parameters
     ----------
     x : ndarray, shape (2N + 4,)
-        Complex-model state.
+        Complex-model state (4): theta [rad], p [m], thetadot [rad/s], pdot [m/s].
     n : int
         Number of links N.
 
@@ -78,7 +78,7 @@ def measure_complex(x: np.ndarray, n: int, scaled_kt: np.ndarray, out: np.ndarra
     Parameters
     ----------
     x : ndarray, shape (2N + 4,)
-        Complex-model state.
+        Complex-model state (4): theta [rad], p [m], thetadot [rad/s], pdot [m/s].
     n : int
         Number of links N.
     scaled_kt : ndarray, shape (N, N)

@@ -15,15 +15,35 @@ from .packing import P_L, P_M, P_WN, P_WT
 
 
 @nb.njit(cache=True)
-def contact_geometry(t, q, v, data, G, beta, F, Mr):
+def contact_geometry(t: float, q: np.ndarray, v: np.ndarray, data: tuple, G: np.ndarray,
+                     beta: np.ndarray, F: np.ndarray, Mr: np.ndarray) -> None:
     """
     Friction contacts and smooth forces of the reduced closed loop at (t, q).
 
-    Contact 2i is link i's tangential velocity and 2i + 1 its normal one:
-    v_j = G_j . (theta_bar', p_x', p_y') + beta_j. ``F`` (3) holds the
-    generalised forces without friction (joint motion prescribed, Coriolis
-    terms at velocity ``v``) and ``Mr`` (3) the diagonal reduced mass
-    (e^T M e, N m, N m). The generalised friction force is sum_j G_j f_j.
+    Contact 2i is link i's tangential velocity and 2i + 1 its normal one (the
+    v_t,i and v_n,i of (2)-(3)): v_j = G_j . (theta_bar', p_x', p_y') + beta_j. The
+    generalised friction force is sum_j G_j f_j.
+
+    Parameters
+    ----------
+    t : float
+        Time [s]: the joints follow their closed-loop solution phi(t) of (13).
+    q : numpy.ndarray, shape (3,)
+        The unactuated coordinates (theta_bar [rad], p_x [m], p_y [m]).
+    v : numpy.ndarray, shape (3,)
+        Their rates (theta_bar' [rad/s], p_x', p_y' [m/s]), for the Coriolis terms.
+    data : tuple
+        ``(par, K, V, Dbar, vec, work)`` of :func:`~.packing.reduced_data`.
+    G : numpy.ndarray, shape (2N, 3)
+        Receives the contact Jacobians G_j ([m/rad] in column 0, 1 in the others).
+    beta : numpy.ndarray, shape (2N,)
+        Receives the contact velocities of the joints' motion beta_j [m/s].
+    F : numpy.ndarray, shape (3,)
+        Receives the generalised forces without friction [N m, N, N] (joint motion
+        prescribed).
+    Mr : numpy.ndarray, shape (3,)
+        Receives the diagonal reduced mass (e^T M e [kg m^2], N m [kg], N m [kg]).
+
     """
     par, K, V, Dbar, vec, work = data
     n = K.shape[0]
