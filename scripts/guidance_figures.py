@@ -1,7 +1,7 @@
 """
 The figures and numbers of docs/guidance.md: LOS path following of the paper's robot.
 
-Offline guided runs (snake_ros.core.guidance.run_guided, the node set's sampled
+Offline guided runs (snake_ros.core.guided_run.run_guided, the node set's sampled
 loop; exact-sign Coulomb friction by the stick-slip method) of the paper's N = 10
 robot with config/snake_ros.yaml's gait and heading controller, from rest at
 the origin heading +x:
@@ -24,7 +24,8 @@ import numpy as np
 
 from snake_ros.analysis.plotting import plot_guidance
 from snake_ros.core.config import default_config_path, load_parameters, params_from_mapping
-from snake_ros.core.guidance import GuidanceParams, parse_waypoints, run_guided, settling
+from snake_ros.core.guidance import GuidanceParams, parse_waypoints, settling
+from snake_ros.core.guided_run import run_guided
 
 THRESHOLD = 0.05
 LINE, CORNER = '0,0.5 30,0.5', '0,0.5 5,0.5 5,10'

@@ -1,7 +1,7 @@
 """
 ``snake-ros simulate --path``: the guided closed loop offline, as the node set runs it.
 
-The run is :func:`snake_ros.core.guidance.run_guided`: the same LOS guidance,
+The run is :func:`snake_ros.core.guided_run.run_guided`: the same LOS guidance,
 heading controller and gait as guidance_node and gait_node, sampled at the
 node set's control rate. Parameters come from the config file the bringup uses
 (``--config``, default ``config/snake_ros.yaml``: the robot, the gait,
@@ -88,7 +88,8 @@ def run_guided_simulate(args, build_parameters):
     ``build_parameters(args, model)`` is the CLI's (robot and gait from the
     config and the flags).
     """
-    from ..core.guidance import path_to_text, run_guided, settling
+    from ..core.guidance import path_to_text, settling
+    from ..core.guided_run import run_guided
 
     if args.model != 'complex':
         raise GuidedCliError("--path runs the complex model (the node set's)")

@@ -25,6 +25,9 @@ from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Quaternion
 from std_msgs.msg import Float64MultiArray, String
 
+# one wrap for core and transport; monitor_node and the tests take it from here
+from ..core.guidance import wrap_angle  # noqa: F401
+
 NS = 1_000_000_000
 """Nanoseconds in a second."""
 
@@ -160,24 +163,6 @@ def yaw_of(x: float, y: float, z: float, w: float) -> float:
 
     """
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
-
-
-def wrap_angle(a: float) -> float:
-    """
-    Wrap an angle to [-pi, pi).
-
-    Parameters
-    ----------
-    a : float
-        Angle [rad].
-
-    Returns
-    -------
-    float
-        ``a`` plus a multiple of 2 pi, in [-pi, pi) [rad].
-
-    """
-    return (a + math.pi) % (2.0 * math.pi) - math.pi
 
 
 # --- the messages outside the loop ------------------------------------------------

@@ -8,7 +8,8 @@ import pytest
 from snake_ros.cli import main
 from snake_ros.cli.bringup import BringupError, with_path
 from snake_ros.core.config import default_config_path, load_parameters, params_from_mapping
-from snake_ros.core.guidance import GuidanceParams, parse_waypoints, run_guided
+from snake_ros.core.guidance import GuidanceParams, parse_waypoints
+from snake_ros.core.guided_run import run_guided
 
 
 def run_cli(capsys, *argv):

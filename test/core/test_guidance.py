@@ -16,7 +16,8 @@ import numpy as np
 import pytest
 from snake_ros.core.guidance import (GuidanceParams, heading_offset, load_path_file,
                                      LOSGuidance, parse_waypoints, Path, path_from_argument,
-                                     path_to_text, PathError, run_guided, settling)
+                                     path_to_text, PathError, settling)
+from snake_ros.core.guided_run import run_guided
 from snake_ros.core.params import GaitParams, SnakeParams
 from snake_ros.core.simulate import run_complex, run_held
 

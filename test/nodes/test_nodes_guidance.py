@@ -16,7 +16,8 @@ from rclpy.parameter import Parameter
 from ros_helpers import destroy, Probe, spin_until, wait_matched
 from sensor_msgs.msg import JointState
 from snake_ros.cli.bringup import create_nodes, with_path
-from snake_ros.core.guidance import GuidanceParams, LOSGuidance, parse_waypoints, run_guided
+from snake_ros.core.guidance import GuidanceParams, LOSGuidance, parse_waypoints
+from snake_ros.core.guided_run import run_guided
 from snake_ros.core.params import GaitParams, SnakeParams
 from snake_ros.nodes.guidance_node import GuidanceNode
 from snake_ros.nodes.intra_process import BusExecutor, IntraProcessBus, IntraProcessMixin
