@@ -48,9 +48,15 @@ open away from link k + 1); that flat minimum is taken exactly instead of search
 
 from dataclasses import dataclass
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 from scipy.optimize import minimize_scalar
+
+if TYPE_CHECKING:  # the annotations only: importing simulate loads numba
+    from .params import GaitParams, SnakeParams
+    from .simulate import RunResult
 
 BODY_WIDTH = 0.051
 """Default body width [m]: the CMU SEA Snake's diameter (see the module docstring)."""
@@ -94,53 +100,88 @@ class Clearance:
     crosses: bool
     collides: bool
     body_width: float
-    links: tuple
+    links: tuple[int, ...]
     at: float
     tol: float
 
-    def to_dict(self):
-        """Return a JSON-friendly dict (SI units, radians or seconds for ``at``)."""
+    def to_dict(self) -> dict:
+        """
+        Return a JSON-friendly dict (SI units, radians or seconds for ``at``).
+
+        Returns
+        -------
+        dict
+            ``min_distance`` [m] (the field ``distance``), ``crosses``, ``collides``,
+            ``body_width`` [m], ``links`` (a list), ``at`` (psi [rad] or t [s]) and
+            ``tol`` [m]; infinite and NaN values are kept as they are.
+
+        """
         return dict(min_distance=self.distance, crosses=self.crosses, collides=self.collides,
                     body_width=self.body_width, links=list(self.links), at=self.at,
                     tol=self.tol)
 
 
-def check_body_width(body_width):
-    """Return ``body_width`` as a float; raise ValueError unless finite and >= 0 [m]."""
+def check_body_width(body_width: float) -> float:
+    """
+    Return ``body_width`` as a float; raise ValueError unless finite and >= 0 [m].
+
+    Parameters
+    ----------
+    body_width : float
+        Body width w [m] (the diameter of the links' capsules).
+
+    Returns
+    -------
+    float
+        ``body_width`` as a float [m].
+
+    Raises
+    ------
+    ValueError
+        If it is negative, NaN or infinite.
+
+    """
     w = float(body_width)
     if not (math.isfinite(w) and w >= 0.0):
         raise ValueError(f'body_width must be a finite number >= 0 [m], got {body_width!r}')
     return w
 
 
-def nonadjacent_pairs(n_links):
+def nonadjacent_pairs(n_links: int) -> tuple[np.ndarray, np.ndarray]:
     """
     Return the link pairs (i, j), 0-based, with j >= i + 2.
+
+    Parameters
+    ----------
+    n_links : int
+        Number of links N.
 
     Returns
     -------
     i, j : ndarray of int, shape ((N - 1)(N - 2) / 2,)
+        The pairs in row-major order (i increasing, then j); empty for N < 3.
 
     """
     i, j = np.triu_indices(int(n_links), k=2)
     return i, j
 
 
-def chain_points(phi, link_length):
+def chain_points(phi: ArrayLike, link_length: float) -> np.ndarray:
     """
     Joint and end points of the body with joint angles ``phi``, link 1 from the origin.
 
     Parameters
     ----------
     phi : ndarray, shape (..., N - 1)
-        Joint angles phi_i = theta_{i+1} - theta_i [rad].
+        Joint angles phi_i = theta_{i+1} - theta_i [rad] (counter-clockwise positive).
     link_length : float
-        L [m].
+        Full link length L [m].
 
     Returns
     -------
     ndarray, shape (..., N + 1, 2)
-        Point k is the start of link k + 1 (tail tip first); theta_1 = 0.
+        Point k [m] is the start of link k + 1 (tail tip first, at the origin), point N
+        the head tip; theta_1 = 0, so link 1 lies along +x.
 
     """
     phi = np.asarray(phi, float)
@@ -165,7 +206,8 @@ def _point_segment(px, py, ax, ay, bx, by):
     return np.hypot(px - (ax + s * dx), py - (ay + s * dy))
 
 
-def segment_distance(p0, p1, q0, q1):
+def segment_distance(p0: ArrayLike, p1: ArrayLike, q0: ArrayLike,
+                     q1: ArrayLike) -> np.ndarray:
     """
     Exact distance between the 2-D segments p0p1 and q0q1 (0 if they touch or cross).
 
@@ -196,21 +238,24 @@ def segment_distance(p0, p1, q0, q1):
     return np.where(proper, 0.0, dist)
 
 
-def pair_distances(points, pairs=None):
+def pair_distances(points: np.ndarray,
+                   pairs: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """
     Distances between the non-adjacent links of bodies given by their chain points.
 
     Parameters
     ----------
     points : ndarray, shape (..., N + 1, 2)
-        Joint and end points (:func:`chain_points`, or of a simulated body) [m].
+        Joint and end points (:func:`chain_points` or :func:`body_points`) [m].
     pairs : tuple of ndarray, optional
-        (i, j) link pairs, 0-based; default :func:`nonadjacent_pairs`.
+        (i, j) link pairs, 0-based, each of shape (P,); default
+        :func:`nonadjacent_pairs` (P = (N - 1)(N - 2) / 2).
 
     Returns
     -------
     ndarray, shape (..., P)
-        Distance of every pair [m].
+        Distance of every pair between the links' centre lines [m]
+        (:func:`segment_distance`).
 
     """
     n = points.shape[-2] - 1
@@ -219,8 +264,27 @@ def pair_distances(points, pairs=None):
                             points[..., j, :], points[..., j + 1, :])
 
 
-def reference_joint_angles(psi, n_links, alpha, delta, phi0=0.0):
-    """(9) at phases ``psi``: alpha sin(psi + (i - 1) delta) + phi0, shape (k, N - 1) [rad]."""
+def reference_joint_angles(psi: ArrayLike, n_links: int, alpha: float, delta: float,
+                           phi0: float = 0.0) -> np.ndarray:
+    """
+    Return the joint references (9) at the gait phases ``psi``.
+
+    Parameters
+    ----------
+    psi : float or ndarray, shape (k,)
+        Gait phases psi = omega t [rad].
+    n_links : int
+        Number of links N.
+    alpha, delta, phi0 : float
+        Amplitude, phase shift and offset of (9) [rad].
+
+    Returns
+    -------
+    ndarray, shape (k, N - 1)
+        phi_ref,i = alpha sin(psi + (i - 1) delta) + phi0 [rad], i = 1 .. N - 1 (k = 1
+        for a scalar ``psi``).
+
+    """
     off = np.arange(int(n_links) - 1) * float(delta)
     return float(alpha) * np.sin(np.add.outer(np.atleast_1d(np.asarray(psi, float)), off)) \
         + float(phi0)
@@ -308,10 +372,15 @@ def _clearance_bound(n_links, link_length, alpha, delta, phi0, tol, rtol, width)
     return best, best_psi, best_pair, min(max(bound, 0.0), best), shapes
 
 
-def reference_clearance(n_links, link_length, alpha, delta, phi0=0.0, body_width=BODY_WIDTH,
-                        tol=CLEARANCE_TOL, rtol=CLEARANCE_RTOL, decide_only=False):
+def reference_clearance(n_links: int, link_length: float, alpha: float, delta: float,
+                        phi0: float = 0.0, body_width: float = BODY_WIDTH,
+                        tol: float = CLEARANCE_TOL, rtol: float = CLEARANCE_RTOL,
+                        decide_only: bool = False) -> Clearance:
     """
     Smallest distance between non-adjacent links over a gait cycle of the reference shape.
+
+    The shape is that of the joint references (9) (:func:`reference_joint_angles`) for
+    psi in [0, 2 pi); see the module docstring for the branch and bound.
 
     Parameters
     ----------
@@ -337,7 +406,14 @@ def reference_clearance(n_links, link_length, alpha, delta, phi0=0.0, body_width
     Clearance
         ``at`` is the gait phase psi [rad] of the smallest distance; the true minimum
         over the cycle is in [distance - tol, distance] (``tol`` as computed by the
-        branch and bound, 0 when the links cross).
+        branch and bound, 0 when the links cross). For N < 3 (no non-adjacent pair)
+        ``distance`` is inf and ``links`` ().
+
+    Raises
+    ------
+    ValueError
+        If ``body_width``, ``tol`` or ``rtol`` is out of range, or ``link_length``,
+        ``alpha``, ``delta`` or ``phi0`` is not finite.
 
     """
     n = int(n_links)
@@ -359,28 +435,52 @@ def reference_clearance(n_links, link_length, alpha, delta, phi0=0.0, body_width
                      links=links, at=psi, tol=d - lower)
 
 
-def gait_clearance(snake, gait, body_width=BODY_WIDTH, decide_only=False):
-    """:func:`reference_clearance` of a :class:`SnakeParams` and a :class:`GaitParams`."""
+def gait_clearance(snake: 'SnakeParams', gait: 'GaitParams', body_width: float = BODY_WIDTH,
+                   decide_only: bool = False) -> Clearance:
+    """
+    Return :func:`reference_clearance` of a :class:`SnakeParams` and a :class:`GaitParams`.
+
+    Parameters
+    ----------
+    snake : SnakeParams
+        The robot: N (``n_links``) and L (``link_length``) [m].
+    gait : GaitParams
+        The gait (9): ``alpha``, ``delta``, ``phi0`` [rad] (omega does not change the
+        shape).
+    body_width : float
+        Body width w [m] for ``collides``.
+    decide_only : bool
+        As in :func:`reference_clearance`.
+
+    Returns
+    -------
+    Clearance
+        ``at`` is the gait phase psi [rad] of the smallest distance.
+
+    """
     return reference_clearance(snake.n_links, snake.link_length, gait.alpha, gait.delta,
                                gait.phi0, body_width=body_width, decide_only=decide_only)
 
 
-def body_points(theta, p, link_length):
+def body_points(theta: ArrayLike, p: ArrayLike, link_length: float) -> np.ndarray:
     """
     Joint and end points of simulated bodies from link angles and CM positions.
 
     Parameters
     ----------
     theta : ndarray, shape (k, N)
-        Link angles [rad].
+        Absolute link angles theta_i to the x axis [rad], counter-clockwise positive.
     p : ndarray, shape (k, 2)
-        CM of the robot [m].
+        CM (p_x, p_y) of the whole robot [m].
     link_length : float
-        L [m].
+        Full link length L [m].
 
     Returns
     -------
     ndarray, shape (k, N + 1, 2)
+        Point j [m] is the start of link j + 1 (tail tip first), point N the head tip;
+        placed so that the mean of the link centres is p (links of equal mass), as in
+        the kinematics of (4).
 
     """
     theta = np.atleast_2d(np.asarray(theta, float))
@@ -393,7 +493,8 @@ def body_points(theta, p, link_length):
     return pts + (p - cms.mean(axis=1))[:, None, :]
 
 
-def run_clearance(result, body_width=BODY_WIDTH, after=0.0):
+def run_clearance(result: 'RunResult', body_width: float = BODY_WIDTH,
+                  after: float = 0.0) -> Clearance:
     """
     Smallest distance between non-adjacent links over the samples of a simulated run.
 
@@ -409,7 +510,8 @@ def run_clearance(result, body_width=BODY_WIDTH, after=0.0):
     Returns
     -------
     Clearance
-        ``at`` is the time [s] of the smallest distance; ``tol`` 0 (sampled).
+        ``at`` is the time [s] of the smallest distance; ``tol`` 0 (sampled). For N < 3
+        or no sample after ``after``: ``distance`` inf, ``at`` NaN.
 
     """
     w = check_body_width(body_width)
@@ -420,13 +522,29 @@ def run_clearance(result, body_width=BODY_WIDTH, after=0.0):
                                 result.snake.link_length, w)
 
 
-def trajectory_clearance(t, theta, p, link_length, body_width=BODY_WIDTH):
+def trajectory_clearance(t: ArrayLike, theta: ArrayLike, p: ArrayLike, link_length: float,
+                         body_width: float = BODY_WIDTH) -> Clearance:
     """
-    :func:`run_clearance` from arrays: times (k,), link angles (k, N), CM (k, 2).
+    Return :func:`run_clearance` from arrays: times (k,), link angles (k, N), CM (k, 2).
+
+    Parameters
+    ----------
+    t : ndarray, shape (k,)
+        Sample times [s].
+    theta : ndarray, shape (k, N)
+        Absolute link angles [rad] (as in :func:`body_points`).
+    p : ndarray, shape (k, 2)
+        CM of the robot [m].
+    link_length : float
+        Full link length L [m].
+    body_width : float
+        Body width w [m] for ``collides``.
 
     Returns
     -------
     Clearance
+        The smallest distance over the samples; ``at`` its time [s], ``tol`` 0. For
+        N < 3: ``distance`` inf, ``at`` NaN.
 
     """
     w = check_body_width(body_width)
@@ -444,7 +562,8 @@ def trajectory_clearance(t, theta, p, link_length, body_width=BODY_WIDTH):
                      at=float(np.asarray(t)[k]), tol=0.0)
 
 
-def gait_verdict(n_links, link_length, alpha, delta, phi0=0.0, body_width=BODY_WIDTH):
+def gait_verdict(n_links: int, link_length: float, alpha: float, delta: float,
+                 phi0: float = 0.0, body_width: float = BODY_WIDTH) -> dict:
     """
     Decide whether the reference shape collides and whether it crosses itself (fast).
 
@@ -453,6 +572,17 @@ def gait_verdict(n_links, link_length, alpha, delta, phi0=0.0, body_width=BODY_W
     closer than ``body_width`` (to 1 micrometre), and crossing only when two links are
     found to intersect. Fast enough for a parameter callback (a few milliseconds for
     N = 10).
+
+    Parameters
+    ----------
+    n_links : int
+        Number of links N.
+    link_length : float
+        Full link length L [m].
+    alpha, delta, phi0 : float
+        Gait amplitude, phase shift and offset of (9) [rad].
+    body_width : float
+        Body width w [m]; 0 makes ``collides`` the same as ``crosses``.
 
     Returns
     -------
@@ -476,12 +606,30 @@ def gait_verdict(n_links, link_length, alpha, delta, phi0=0.0, body_width=BODY_W
                 at=float(c.at))
 
 
-def crosses_itself(n_links, link_length, alpha, delta, phi0=0.0):
-    """Whether the reference shape of the gait crosses itself in its cycle (decided)."""
+def crosses_itself(n_links: int, link_length: float, alpha: float, delta: float,
+                   phi0: float = 0.0) -> bool:
+    """
+    Whether the reference shape of the gait crosses itself in its cycle (decided).
+
+    Parameters
+    ----------
+    n_links : int
+        Number of links N.
+    link_length : float
+        Full link length L [m].
+    alpha, delta, phi0 : float
+        Gait amplitude, phase shift and offset of (9) [rad].
+
+    Returns
+    -------
+    bool
+        ``crosses`` of :func:`gait_verdict` with ``body_width`` 0.
+
+    """
     return gait_verdict(n_links, link_length, alpha, delta, phi0, body_width=0.0)['crosses']
 
 
-def run_summary(result, body_width=BODY_WIDTH):
+def run_summary(result: 'RunResult', body_width: float = BODY_WIDTH) -> dict:
     """
     Self-collision of a complex-model run: its gait's reference shape and its bodies.
 
@@ -490,7 +638,7 @@ def run_summary(result, body_width=BODY_WIDTH):
     result : RunResult
         From :func:`snake_ros.core.simulate.run_complex`.
     body_width : float
-        Body width [m].
+        Body width w [m] for ``collides``.
 
     Returns
     -------

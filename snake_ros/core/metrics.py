@@ -77,17 +77,51 @@ STICK_SLIP_STEP = 5e-3
 """Default largest step [s] of the stick-slip method (``snake-ros reproduce``'s)."""
 
 
-def run_duration(omega, settle=SETTLE_TIME, periods=STEADY_PERIODS):
-    """Return the length of a run [s]: ``settle`` plus ``periods`` whole gait periods."""
+def run_duration(omega: float, settle: float = SETTLE_TIME,
+                 periods: int = STEADY_PERIODS) -> float:
+    """
+    Return the length of a run [s]: ``settle`` plus ``periods`` whole gait periods.
+
+    Parameters
+    ----------
+    omega : float
+        Gait frequency omega of (9) [rad/s], > 0.
+    settle : float
+        Time from the start to the steady window [s] (default 10 s, Section VI's T).
+    periods : int
+        Whole gait periods in the steady window.
+
+    Returns
+    -------
+    float
+        settle + periods 2 pi / omega [s].
+
+    """
     return float(settle) + int(periods) * gait_period(omega)
 
 
-def steady_window(omega, settle=SETTLE_TIME, periods=STEADY_PERIODS):
+def steady_window(omega: float, settle: float = SETTLE_TIME,
+                  periods: int = STEADY_PERIODS) -> tuple[float, float]:
     """
     Return the steady window (start, end) [s]: the last ``periods`` periods of a run.
 
     That is :func:`last_periods` of :func:`run_duration`, written (settle, settle +
     periods P) so that its start is ``settle`` exactly.
+
+    Parameters
+    ----------
+    omega : float
+        Gait frequency omega of (9) [rad/s], > 0.
+    settle : float
+        Start of the window [s] (default 10 s, Section VI's T).
+    periods : int
+        Whole gait periods P = 2 pi / omega in the window.
+
+    Returns
+    -------
+    tuple of float
+        (settle, settle + periods P) [s].
+
     """
     return float(settle), run_duration(omega, settle, periods)
 
@@ -108,13 +142,14 @@ class GaitMetrics:
     peak_torque : float
         max_i max_t |u_i| over the window [N m].
     mean_joint_power : float
-        Mean of sum_i u_i phidot_i over the window (signed) [W].
+        Mean of sum_i u_i phidot_i over the window (signed: < 0 when the joints take
+        more energy back than they give) [W].
     window : tuple of float
         (start, end) of the steady window [s].
     period : float
         Gait period 2 pi / omega [s].
     method : str
-        'adaptive' or 'stick-slip'.
+        ``'adaptive'`` or ``'stick-slip'``.
     nfev : int
         Right-hand-side (adaptive) or geometry (stick-slip) evaluations.
     status : int
@@ -133,7 +168,7 @@ class GaitMetrics:
     cost_of_transport: float
     peak_torque: float
     mean_joint_power: float
-    window: tuple
+    window: tuple[float, float]
     period: float
     method: str
     nfev: int
@@ -142,13 +177,24 @@ class GaitMetrics:
     samples: dict = field(default_factory=dict, repr=False)
 
     @property
-    def ok(self):
+    def ok(self) -> bool:
         """Whether the run succeeded and every figure is finite (cost of transport aside)."""
         return self.status == 0 and all(math.isfinite(v) for v in (
             self.steady_speed, self.power, self.peak_torque))
 
-    def to_dict(self):
-        """Return the figures as a JSON-friendly dict (inf and NaN as None)."""
+    def to_dict(self) -> dict:
+        """
+        Return the figures as a JSON-friendly dict (inf and NaN as None).
+
+        Returns
+        -------
+        dict
+            ``steady_speed`` [m/s], ``power`` [W], ``cost_of_transport`` [-],
+            ``peak_torque`` [N m], ``mean_joint_power`` [W], ``window`` ([start, end]
+            [s]), ``period`` [s], ``method``, ``nfev``, ``status`` and ``wall_time_s``
+            [s]; the samples are left out.
+
+        """
         def num(v):
             return float(v) if math.isfinite(v) else None
         return dict(steady_speed=num(self.steady_speed), power=num(self.power),
@@ -300,12 +346,18 @@ def _figures(snake, chord, duration, positive, signed, peak):
     return speed, positive, cot, peak, signed
 
 
-def evaluate_gait(snake=None, gait=None, gains=None, settle=SETTLE_TIME,
-                  periods=STEADY_PERIODS, method='auto', rtol=1e-3, atol=1e-3,
-                  step=STICK_SLIP_STEP, samples_per_period=SAMPLES_PER_PERIOD,
-                  keep_samples=False):
+def evaluate_gait(snake: SnakeParams | None = None, gait: GaitParams | None = None,
+                  gains: ControllerGains | None = None, settle: float = SETTLE_TIME,
+                  periods: int = STEADY_PERIODS, method: str = 'auto', rtol: float = 1e-3,
+                  atol: float = 1e-3, step: float = STICK_SLIP_STEP,
+                  samples_per_period: int = SAMPLES_PER_PERIOD,
+                  keep_samples: bool = False) -> GaitMetrics:
     """
     Run a gait from rest and straight and measure it over its last whole periods.
+
+    The complex model (4) under the gait (9)-(11), law (12) and the linearising law,
+    from all theta = 0 and the CM at rest at the origin (Section VI); the figures are
+    those of the module docstring over :func:`steady_window`.
 
     Parameters
     ----------
@@ -314,7 +366,7 @@ def evaluate_gait(snake=None, gait=None, gains=None, settle=SETTLE_TIME,
     gait : GaitParams
         The gait (9)-(11); default :class:`GaitParams`.
     gains : ControllerGains
-        kp, kd of (12); default :class:`ControllerGains`.
+        k_p, k_d of (12); default :class:`ControllerGains`.
     settle : float
         Time before the steady window [s] (default 10 s, Section VI's T).
     periods : int
@@ -323,7 +375,7 @@ def evaluate_gait(snake=None, gait=None, gains=None, settle=SETTLE_TIME,
         ``'auto'``, ``'adaptive'`` or ``'stick-slip'`` as in
         :func:`snake_ros.core.simulate.run_complex`.
     rtol, atol : float
-        Tolerances of the adaptive method.
+        Relative and absolute tolerances of the adaptive method (> 0).
     step : float
         Largest step [s] of the stick-slip method; the settling time and the window are
         each divided into equal steps no longer than it.
@@ -335,6 +387,14 @@ def evaluate_gait(snake=None, gait=None, gains=None, settle=SETTLE_TIME,
     Returns
     -------
     GaitMetrics
+        The figures; ``status`` < 0 and NaN figures when the integration failed.
+
+    Raises
+    ------
+    ValueError
+        If ``method`` is unknown, or is ``'stick-slip'`` with viscous friction, or
+        ``settle``, ``periods``, ``samples_per_period``, ``rtol``, ``atol`` or ``step`` is
+        out of range.
 
     """
     snake = snake or SnakeParams()

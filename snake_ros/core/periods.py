@@ -29,17 +29,37 @@ turning rates counter-clockwise positive (REP 103).
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 
-def gait_period(omega):
-    """Return the gait period P = 2 pi / omega [s] of a frequency omega [rad/s] > 0."""
+def gait_period(omega: float) -> float:
+    """
+    Return the gait period P = 2 pi / omega [s] of the gait (9).
+
+    Parameters
+    ----------
+    omega : float
+        Angular frequency omega of (9) [rad/s], finite and > 0.
+
+    Returns
+    -------
+    float
+        P = 2 pi / omega [s], the time in which the phase omega t + (i - 1) delta of
+        every joint advances by one cycle.
+
+    Raises
+    ------
+    ValueError
+        If ``omega`` is not finite or not > 0.
+
+    """
     omega = float(omega)
     if not (math.isfinite(omega) and omega > 0.0):
         raise ValueError(f'omega must be a finite number > 0, got {omega!r}')
     return 2.0 * math.pi / omega
 
 
-def last_periods(t_end, omega, count=1):
+def last_periods(t_end: float, omega: float, count: int = 1) -> tuple[float, float]:
     """
     Return the window (start, end) [s] of the last ``count`` gait periods before ``t_end``.
 
@@ -48,9 +68,20 @@ def last_periods(t_end, omega, count=1):
     t_end : float
         End of the record [s].
     omega : float
-        Gait frequency [rad/s].
+        Gait frequency omega of (9) [rad/s], > 0.
     count : int
-        Number of whole periods, >= 1.
+        Number of whole periods k, >= 1.
+
+    Returns
+    -------
+    tuple of float
+        (t_end - k P, t_end) [s] with P = 2 pi / omega (:func:`gait_period`); the start
+        may lie before the record's first sample (the caller checks).
+
+    Raises
+    ------
+    ValueError
+        If ``count`` < 1 or ``omega`` is not a finite number > 0.
 
     """
     if int(count) < 1:
@@ -58,9 +89,14 @@ def last_periods(t_end, omega, count=1):
     return float(t_end) - int(count) * gait_period(omega), float(t_end)
 
 
-def window_average(t, p, heading, start, end):
+def window_average(t: ArrayLike, p: ArrayLike, heading: ArrayLike, start: float,
+                   end: float) -> tuple[float, float, float]:
     """
     Return the average (v_t, v_n, turn_rate) over the window [start, end].
+
+    The measured counterpart of the averaged velocities (v_t, v_n, v_theta) of (23)
+    whose equilibrium (28a)-(28c) gives; its speed hypot(v_t, v_n) is the chord velocity
+    (30) over the window.
 
     Parameters
     ----------
@@ -77,8 +113,8 @@ def window_average(t, p, heading, start, end):
     -------
     tuple of float
         v_t, v_n [m/s]: (p(end) - p(start)) / (end - start) projected on the mean heading
-        over the window and on its left normal; turn_rate [rad/s]: (heading(end) -
-        heading(start)) / (end - start).
+        over the window and on its left normal (v_n > 0 to the left); turn_rate [rad/s]:
+        (heading(end) - heading(start)) / (end - start), counter-clockwise positive.
 
     Raises
     ------
@@ -106,16 +142,18 @@ def window_average(t, p, heading, start, end):
             float(he - hs) / duration)
 
 
-def last_period_average(t, p, heading, omega, count=1):
+def last_period_average(t: ArrayLike, p: ArrayLike, heading: ArrayLike, omega: float,
+                        count: int = 1) -> dict | None:
     """
     Return the average over the last ``count`` gait periods of a record, or None.
 
     Parameters
     ----------
-    t, p, heading : ndarray
-        As in :func:`window_average`; the record ends at t[-1].
+    t, p, heading : ndarray, shapes (k,), (k, 2), (k,)
+        As in :func:`window_average` (times [s], CM positions [m], unwrapped heading
+        [rad]); the record ends at t[-1].
     omega : float
-        Gait frequency [rad/s].
+        Gait frequency omega of (9) [rad/s], > 0.
     count : int
         Number of whole periods, >= 1.
 
@@ -137,7 +175,8 @@ def last_period_average(t, p, heading, omega, count=1):
     return dict(t_start=start, t_end=end, v_t=v_t, v_n=v_n, turn_rate=turn)
 
 
-def period_averages(t, p, heading, omega, after=0.0):
+def period_averages(t: ArrayLike, p: ArrayLike, heading: ArrayLike, omega: float,
+                    after: float = 0.0) -> np.ndarray:
     """
     Averages over the consecutive whole gait periods 2 pi / omega from ``after``.
 
@@ -148,18 +187,19 @@ def period_averages(t, p, heading, omega, after=0.0):
     p : ndarray, shape (k, 2)
         CM positions [m].
     heading : ndarray, shape (k,)
-        Heading [rad] (unwrapped here).
+        Heading [rad], counter-clockwise positive (unwrapped here).
     omega : float
-        Gait frequency [rad/s].
+        Gait frequency omega of (9) [rad/s], > 0.
     after : float
         Start of the first period [s].
 
     Returns
     -------
     ndarray, shape (m, 4)
-        Rows (t_end, v_t, v_n, turn_rate) of :func:`window_average` for each complete
-        period [after + j P, after + (j + 1) P] inside the samples (j >= 0; those that
-        begin before t[0] are skipped).
+        Rows (t_end [s], v_t [m/s], v_n [m/s], turn_rate [rad/s]) of
+        :func:`window_average` for each complete period [after + j P, after + (j + 1) P]
+        inside the samples (j >= 0; those that begin before t[0] are skipped); m = 0 rows
+        when there is none.
 
     """
     period = gait_period(omega)

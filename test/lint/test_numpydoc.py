@@ -28,13 +28,6 @@ import textwrap
 
 PACKAGES = ('snake_ros.core', 'snake_ros.transport')
 
-# Modules that other sessions are editing while this test lands; the lead empties this
-# list after merging them (and fixes what the test then finds).
-NOT_YET = {
-    'snake_ros.core.metrics',
-    'snake_ros.core.collision',
-}
-
 SECTION_UNDERLINE = '-'
 
 
@@ -205,8 +198,6 @@ def _hint_problems(func, skip_first):
 
 def _walk():
     for module_name in _modules():
-        if module_name in NOT_YET:
-            continue
         module = importlib.import_module(module_name)
         for qualname, obj in _public_objects(module):
             yield qualname, obj
@@ -238,9 +229,11 @@ def test_the_walk_finds_the_api():
     names = {name for name, _ in CASES}
     assert {'snake_ros.core.averaging.k_delta', 'snake_ros.core.plant.Plant',
             'snake_ros.core.plant.Plant.step', 'snake_ros.transport.convert.ns_to_stamp',
-            'snake_ros.transport.wire.codec'} <= names
+            'snake_ros.transport.wire.codec', 'snake_ros.core.periods.window_average',
+            'snake_ros.core.metrics.evaluate_gait', 'snake_ros.core.metrics.GaitMetrics',
+            'snake_ros.core.collision.reference_clearance',
+            'snake_ros.core.collision.Clearance.to_dict'} <= names
     assert any(n.startswith('snake_ros.core.kernels.') for n in names)
-    assert not any(n.startswith(tuple(NOT_YET)) for n in names)
 
 
 def test_the_checks_can_fail():
