@@ -15,12 +15,17 @@ waits for with ``heading_sync``, so that a lockstep run is deterministic), e on
 (segment, e, along-track progress, done, the last rejection) every
 ``status_period`` of sim time and at every change. Without a path it answers
 each pose with theta_ref = the measured heading (phi0 = 0: straight on).
+The path it follows is the latched ``guidance/path`` (``nav_msgs/Path`` in
+``frame_id``, stamped with the last ``cm_pose`` taken, 0 before the first; an
+empty path while there is none), published at start and whenever a path is
+accepted (or ``frame_id`` changes): what the display draws.
 
 The path is ``waypoints`` at start (``'X1,Y1 X2,Y2 ...'``) or a ``path``
 message (``nav_msgs/Path`` in ``frame_id``, the frame of ``cm_pose``); a new one
 replaces it at once, from its first segment. A path with fewer than two poses,
 a non-finite coordinate, a zero-length segment or another frame is rejected:
-one warning, the reason in the status, the previous path kept. A ``cm_pose``
+one warning, the reason in the status, the previous path kept (``guidance/path``
+unchanged). A ``cm_pose``
 that is not finite or in another frame is rejected the same way and answered
 with the previous theta_ref (the gait's tick goes on).
 
@@ -86,6 +91,8 @@ class GuidanceNode(IntraProcessMixin, Node):
          'signed cross-track error e [m], > 0 left of the path'),
         ('pub', 'guidance/status', 'std_msgs/String',
          'latched JSON: segment, cross_track_error [m], progress [m], done, rejection'),
+        ('pub', 'guidance/path', 'nav_msgs/Path',
+         'latched: the path followed, in frame_id (empty: none); a rejected path leaves it'),
     )
 
     def __init__(self, **kwargs):
@@ -101,6 +108,7 @@ class GuidanceNode(IntraProcessMixin, Node):
         self._waypoints = ''
         self._last_ref = None
         self._t = None
+        self._ns = 0  # stamp of the last cm_pose taken [ns]
         self._last_status = -math.inf
         self._wire = wire.codec(self)
         self._pub_heading = self.create_publisher(Float64, 'gait/heading', qos.COMMAND)
@@ -108,7 +116,10 @@ class GuidanceNode(IntraProcessMixin, Node):
         self._pub_error = self.create_publisher(Float64, 'guidance/cross_track_error',
                                                 qos.STATE)
         self._pub_status = self.create_publisher(String, 'guidance/status', qos.LATCHED)
+        self._pub_path = self.create_publisher(PathMsg, 'guidance/path', qos.LATCHED)
         P.install(self, self.PARAMETERS, self._validate, self._apply)
+        if self.guidance is None:
+            self._publish_path()  # none yet: an empty path
         self.create_subscription(PathMsg, 'path', self._on_path, qos.COMMAND)
         self.create_subscription(PoseStamped, 'cm_pose', self._on_pose, qos.STATE,
                                  raw=self._wire.raw)
@@ -124,6 +135,7 @@ class GuidanceNode(IntraProcessMixin, Node):
     def _apply(self, values):
         self._values = dict(values)
         self._params = GuidanceParams(values['lookahead_distance'], values['acceptance_radius'])
+        moved = getattr(self, '_frame', values['frame_id']) != values['frame_id']
         self._frame = values['frame_id']
         self._frame_cdr = struct.pack('<I', len(self._frame.encode()) + 1) + \
             self._frame.encode() + b'\0'
@@ -131,6 +143,8 @@ class GuidanceNode(IntraProcessMixin, Node):
             self.guidance.params = self._params
         if values['waypoints'].strip() and values['waypoints'] != self._waypoints:
             self._set_path(parse_waypoints(values['waypoints']), 'waypoints')
+        elif moved:
+            self._publish_path()  # the same waypoints, now in the new frame
         self._waypoints = values['waypoints']
         if hasattr(self, '_pub_status'):
             self._publish_status()
@@ -144,6 +158,12 @@ class GuidanceNode(IntraProcessMixin, Node):
         self.get_logger().info(
             f'path from {source}: {len(path.points)} waypoints, {path.n_segments} segment(s), '
             f'{path.length:.4g} m in {self._frame!r}: {self._path_text}')
+        self._publish_path()
+
+    def _publish_path(self):
+        """Publish the path followed on ``guidance/path`` (empty while there is none)."""
+        points = () if self.guidance is None else self.guidance.path.points
+        self._pub_path.publish(convert.path_msg(self._ns, self._frame, points))
 
     def _reject(self, what, reason):
         self.rejected += 1
@@ -178,6 +198,7 @@ class GuidanceNode(IntraProcessMixin, Node):
             self._publish_status()
             return
         frame = self._frame_of(msg)
+        self._ns = ns
         yaw = convert.yaw_of(*q)
         reason = None
         if frame != self._frame:

@@ -26,6 +26,7 @@ from builtin_interfaces.msg import Duration, Time
 from diagnostic_msgs.msg import DiagnosticStatus, KeyValue
 from geometry_msgs.msg import (Point, Pose, PoseArray, PoseStamped, Quaternion, Twist,
                                TwistStamped, Vector3)
+from nav_msgs.msg import Path as NavPath
 import numpy as np
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -891,6 +892,33 @@ def pose_array_msg(ns: int, frame_id: str, positions, yaws) -> PoseArray:
 
 
 # --- the other messages ------------------------------------------------------------
+
+def path_msg(ns: int, frame_id: str, points) -> NavPath:
+    """
+    ``nav_msgs/Path`` through the waypoints ``points`` (``guidance/path``).
+
+    Parameters
+    ----------
+    ns : int
+        Stamp [ns] of the path and of every pose.
+    frame_id : str
+        The frame of the path and of every pose.
+    points : array_like, shape (k, 2)
+        Waypoints (x, y) [m]; k = 0 gives an empty path (no path).
+
+    Returns
+    -------
+    nav_msgs.msg.Path
+        One pose per waypoint at (x, y, 0), yawed along the segment that starts
+        there (the last one along the last segment, a single one at yaw 0).
+
+    """
+    pts = [(float(x), float(y)) for x, y in points]
+    yaws = [math.atan2(b[1] - a[1], b[0] - a[0]) for a, b in zip(pts[:-1], pts[1:])]
+    yaws.append(yaws[-1] if yaws else 0.0)
+    return NavPath(header=_header(ns, frame_id),
+                   poses=[pose_msg(ns, frame_id, x, y, yaw) for (x, y), yaw in zip(pts, yaws)])
+
 
 def float_array_msg(values: Sequence[float]) -> Float64MultiArray:
     """

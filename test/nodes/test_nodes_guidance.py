@@ -35,14 +35,15 @@ def setup(ctx, **overrides):
     got = dict(heading=probe.listen(Float64, 'gait/heading', qos.COMMAND),
                error=probe.listen(Float64, 'guidance/cross_track_error', qos.STATE),
                target=probe.listen(PoseStamped, 'guidance/target', qos.LATCHED),
-               status=probe.listen(String, 'guidance/status', qos.LATCHED))
+               status=probe.listen(String, 'guidance/status', qos.LATCHED),
+               path=probe.listen(PathMsg, 'guidance/path', qos.LATCHED))
     pose = probe.publisher(PoseStamped, 'cm_pose', qos.STATE)
     path = probe.publisher(PathMsg, 'path', qos.COMMAND)
     ex = SingleThreadedExecutor(context=ctx)
     ex.add_node(node)
     ex.add_node(probe)
     assert wait_matched(ex, pose) and wait_matched(ex, path)
-    assert spin_until(ex, lambda: got['status'])
+    assert spin_until(ex, lambda: got['status'] and got['path'])
     return node, probe, got, pose, path, ex
 
 
@@ -55,6 +56,10 @@ def send_pose(ex, pose, got, ns, x, y, yaw, frame='world'):
     pose.publish(convert.pose_msg(ns, frame, x, y, yaw))
     assert spin_until(ex, lambda: len(got['target']) > n0 and len(got['heading']) > n0, 5.0)
     return got['target'][-1], got['heading'][-1].data
+
+
+def points_of(msg):
+    return [(p.pose.position.x, p.pose.position.y) for p in msg.poses]
 
 
 def path_msg(points, frame='world'):
@@ -112,6 +117,11 @@ def test_bad_paths_are_rejected_and_the_previous_one_kept(ros_context, points, f
         assert doc['path_length'] == 30.0 and doc['waypoints'] == '0.0,0.5 30.0,0.5'
         _, heading = send_pose(ex, pose, got, 0, 0.0, 0.0, 0.0)
         assert heading == pytest.approx(math.atan(0.5 / 0.7))  # still the old path
+        # guidance/path: a good path sent after the bad one is the next (and only) message
+        path.publish(path_msg([(0, 0), (0, 4)]))
+        assert spin_until(ex, lambda: len(got['path']) > 1, 5.0)
+        assert [points_of(m) for m in got['path']] == [[(0.0, 0.5), (30.0, 0.5)],
+                                                       [(0.0, 0.0), (0.0, 4.0)]]
     finally:
         destroy(ex, [node, probe])
 
@@ -124,6 +134,11 @@ def test_a_new_path_replaces_the_old_at_once(ros_context):
         msg.poses[1].header.frame_id = 'world'
         path.publish(msg)
         assert spin_until(ex, lambda: status(got)['path_source'] == 'path topic', 5.0)
+        assert spin_until(ex, lambda: len(got['path']) == 2, 5.0)
+        echo = got['path'][-1]  # the path followed, stamped with the last pose (t = 0)
+        assert points_of(echo) == [(0.0, 0.0), (0.0, 4.0), (3.0, 4.0)]
+        assert echo.header.frame_id == 'world' and convert.stamp_to_ns(echo.header.stamp) == 0
+        assert {p.header.frame_id for p in echo.poses} == {'world'}
         _, heading = send_pose(ex, pose, got, 10_000_000, 0.2, 0.0, 0.0)
         assert heading == pytest.approx(math.pi / 2 + math.atan(0.2 / 0.7))
         wrong = path_msg([(0, 0), (1, 0)])
@@ -132,6 +147,10 @@ def test_a_new_path_replaces_the_old_at_once(ros_context):
         assert spin_until(ex, lambda: status(got)['rejected'] == 1, 5.0)
         assert "pose 0 has frame_id 'odom'" in status(got)['rejection']
         assert status(got)['segments'] == 2
+        path.publish(path_msg([(1, 1), (2, 1)]))
+        assert spin_until(ex, lambda: len(got['path']) == 3, 5.0)
+        assert points_of(got['path'][-1]) == [(1.0, 1.0), (2.0, 1.0)]  # not the rejected one
+        assert convert.stamp_to_ns(got['path'][-1].header.stamp) == 10_000_000
     finally:
         destroy(ex, [node, probe])
 
@@ -155,12 +174,16 @@ def test_without_a_path_it_keeps_the_heading(ros_context):
     node, probe, got, pose, path, ex = setup(ros_context, waypoints='')
     try:
         assert status(got)['path_source'] is None
+        assert got['path'][-1].poses == [] and got['path'][-1].header.frame_id == 'world'
         _, heading = send_pose(ex, pose, got, 0, 1.0, 2.0, 0.4)
         assert heading == pytest.approx(0.4)
         assert got['error'] == []
         path.publish(path_msg([(0, 0)]))
         assert spin_until(ex, lambda: status(got)['rejected'] == 1, 5.0)
         assert 'no path yet' in status(got)['rejection']
+        path.publish(path_msg([(0, 0), (1, 0)]))
+        assert spin_until(ex, lambda: len(got['path']) > 1, 5.0)
+        assert [points_of(m) for m in got['path']] == [[], [(0.0, 0.0), (1.0, 0.0)]]
     finally:
         destroy(ex, [node, probe])
 
@@ -178,6 +201,11 @@ def test_parameters_have_ranges_and_are_validated(ros_context):
         assert d.floating_point_range[0].from_value > 0
         assert node.set_parameters([Parameter('waypoints', value='0,0 0,9')])[0].successful
         assert spin_until(ex, lambda: status(got)['path_length'] == 9.0, 5.0)
+        assert spin_until(ex, lambda: points_of(got['path'][-1]) == [(0.0, 0.0), (0.0, 9.0)])
+        assert node.set_parameters([Parameter('frame_id', value='map')])[0].successful
+        assert spin_until(ex, lambda: got['path'][-1].header.frame_id == 'map', 5.0)
+        assert points_of(got['path'][-1]) == [(0.0, 0.0), (0.0, 9.0)]
+        assert node.set_parameters([Parameter('frame_id', value='world')])[0].successful
         assert node.set_parameters([Parameter('lookahead_distance', value=2.0)])[0].successful
         _, heading = send_pose(ex, pose, got, 0, 1.0, 0.0, 0.0)
         assert heading == pytest.approx(math.pi / 2 + math.atan(1.0 / 2.0))

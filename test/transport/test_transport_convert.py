@@ -70,6 +70,24 @@ def test_link_poses_equal_the_generated_constructors():
         [convert.wrap_angle(a) for a in yaws], abs=1e-12)
 
 
+def test_path_msg_holds_the_waypoints_yawed_along_their_segments():
+    """guidance/path: one pose per waypoint, in the path's frame and stamp, along its segment."""
+    from nav_msgs.msg import Path
+    msg = convert.path_msg(2_250_000_000, 'world', [(0.0, 0.5), (3.0, 0.5), (3.0, -1.0)])
+    assert isinstance(msg, Path)
+    assert msg.header.frame_id == 'world'
+    assert convert.stamp_to_ns(msg.header.stamp) == 2_250_000_000
+    assert [(p.pose.position.x, p.pose.position.y, p.pose.position.z) for p in msg.poses] == [
+        (0.0, 0.5, 0.0), (3.0, 0.5, 0.0), (3.0, -1.0, 0.0)]
+    assert all(p.header == msg.header for p in msg.poses)
+    assert [convert.quaternion_to_yaw(p.pose.orientation) for p in msg.poses] == pytest.approx(
+        [0.0, -math.pi / 2, -math.pi / 2], abs=1e-12)
+    empty = convert.path_msg(0, 'map', [])
+    assert empty.poses == [] and empty.header.frame_id == 'map'
+    single = convert.path_msg(0, 'world', np.array([[1.0, 2.0]]))
+    assert convert.quaternion_to_yaw(single.poses[0].pose.orientation) == 0.0
+
+
 def test_constructor_free_messages_equal_the_generated_constructors():
     """Each per-period message equals (value, field types and bytes) one built field by field."""
     import array
