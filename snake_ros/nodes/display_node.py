@@ -12,11 +12,13 @@ computes the links, CM, heading and CM velocity with
 ``cm_pose``) and ``odom`` (``odom_frame`` -> ``base_frame``)
 (:mod:`snake_ros.transport.display`: frames, marker namespaces). ``model_state``
 is subscribed best effort, keep last 1: the display never holds the lockstep back
-(a reliable reader that lags costs its writer resends). A ``path``
-(nav_msgs/Path, guidance's input) is drawn when one has been received; a path with
-NaN, fewer than two poses or a frame other than ``frame_id`` (the simulator's, of
-``cm_pose``) or ``odom_frame`` is rejected with a warning, the previous path kept.
-A stamp going back (a new run) clears the trail.
+(a reliable reader that lags costs its writer resends). The path drawn is the
+one guidance follows: ``guidance/path`` (nav_msgs/Path, latched, published by
+``guidance_node`` only when it accepts a path, so that a path guidance rejected
+is never drawn); an empty one removes the drawn path. A path with NaN, a single
+pose or a frame other than ``frame_id`` (the simulator's, of ``cm_pose``) or
+``odom_frame`` is rejected with a warning, the previous path kept. A stamp going
+back (a new run) clears the trail.
 """
 
 import collections
@@ -52,7 +54,8 @@ class DisplayNode(IntraProcessMixin, Node):
     TOPICS = (
         ('sub', 'model_state', 'sensor_msgs/JointState',
          'the plant state (best effort, newest only)'),
-        ('sub', 'path', 'nav_msgs/Path', 'a path to draw (waypoints in the frame of cm_pose)'),
+        ('sub', 'guidance/path', 'nav_msgs/Path',
+         'latched: the path guidance follows, drawn (empty: none)'),
         ('pub', 'markers', 'visualization_msgs/MarkerArray',
          'links (length L), head, CM trail, path'),
         ('pub', 'odom', 'nav_msgs/Odometry',
@@ -76,7 +79,7 @@ class DisplayNode(IntraProcessMixin, Node):
         P.install(self, self.PARAMETERS, self._validate, self._apply)
         self.create_subscription(JointState, 'model_state', self._on_state, DISPLAY_INPUT,
                                  raw=self._wire.raw)
-        self.create_subscription(Path, 'path', self._on_path, qos.COMMAND)
+        self.create_subscription(Path, 'guidance/path', self._on_path, qos.LATCHED)
 
     def _validate(self, values):
         P.snake_from(values)
@@ -98,15 +101,15 @@ class DisplayNode(IntraProcessMixin, Node):
             if frames - {self._values['frame_id'], self._values['odom_frame']}:
                 raise ValueError(f'frame {sorted(frames)} is neither frame_id nor odom_frame')
             points = [(p.pose.position.x, p.pose.position.y) for p in msg.poses]
-            if len(points) < 2:
-                raise ValueError(f'{len(points)} pose(s), a path needs two or more')
+            if len(points) == 1:
+                raise ValueError('1 pose, a path needs two or more')
             if not all(math.isfinite(v) for xy in points for v in xy):
                 raise ValueError('not finite')
         except ValueError as exc:
             self.rejected += 1
             self.get_logger().warning(f'rejected a path ({exc}); the previous one is kept')
             return
-        self._path = points
+        self._path = points or None  # empty: guidance has no path
         if self._last is not None:
             self._publish(*self._last)
 

@@ -130,21 +130,28 @@ def _path(points, frame='world'):
     return msg
 
 
+def _drawn(msg):
+    """The points of the path marker, or None (DELETE: no path drawn)."""
+    line = _by_ns(msg, 'path')[0]
+    if line.action == Marker.DELETE:
+        return None
+    assert line.type == Marker.LINE_STRIP
+    return [(p.x, p.y) for p in line.points]
+
+
 def test_path_drawn_and_bad_paths_rejected(ros_context):
-    """A path is drawn through its waypoints; one pose, NaN or another frame: kept the old."""
+    """guidance/path is drawn through its waypoints; one pose, NaN, another frame: the old kept."""
     node, probe, markers, odom, pub, ex = _setup(ros_context)
-    path_pub = probe.publisher(Path, 'path', qos.COMMAND)
+    path_pub = probe.publisher(Path, 'guidance/path', qos.LATCHED)
     try:
         assert wait_matched(ex, path_pub)
         _send(ex, node, pub, 0.0, _state(np.random.default_rng(1)))
         assert spin_until(ex, lambda: markers)
-        assert _by_ns(markers[-1], 'path')[0].action == Marker.DELETE  # none yet
+        assert _drawn(markers[-1]) is None  # none yet
         good = [(0.0, 0.5), (30.0, 0.5), (30.0, 10.0)]
         path_pub.publish(_path(good))
-        assert spin_until(ex, lambda: _by_ns(markers[-1], 'path')[0].action == Marker.ADD)
-        line = _by_ns(markers[-1], 'path')[0]
-        assert line.type == Marker.LINE_STRIP
-        assert [(p.x, p.y) for p in line.points] == good
+        assert spin_until(ex, lambda: _drawn(markers[-1]) is not None)
+        assert _drawn(markers[-1]) == good
         for bad in (_path([(1.0, 1.0)]), _path([(0.0, 0.0), (math.nan, 1.0)]),
                     _path(good[:2], frame='map')):
             before = node.rejected
@@ -153,8 +160,42 @@ def test_path_drawn_and_bad_paths_rejected(ros_context):
         n = len(markers)
         _send(ex, node, pub, 1.0, _state(np.random.default_rng(2)))
         assert spin_until(ex, lambda: len(markers) > n)
-        assert [(p.x, p.y) for p in _by_ns(markers[-1], 'path')[0].points] == good
+        assert _drawn(markers[-1]) == good
+        path_pub.publish(_path([]))  # guidance has no path (any more): none drawn
+        assert spin_until(ex, lambda: _drawn(markers[-1]) is None)
+        assert node.rejected == 3
     finally:
+        destroy(ex, [node, probe])
+
+
+def test_the_path_drawn_is_the_one_guidance_follows(ros_context):
+    """A path guidance accepts is drawn; one it rejects (a zero-length segment) never is."""
+    from snake_ros.nodes.guidance_node import GuidanceNode
+    guidance = GuidanceNode(context=ros_context, parameter_overrides=[
+        Parameter('waypoints', value='0,0.5 30,0.5')])
+    node, probe, markers, odom, pub, ex = _setup(ros_context)
+    ex.add_node(guidance)
+    path_pub = probe.publisher(Path, 'path', qos.COMMAND)
+    try:
+        assert wait_matched(ex, path_pub)
+        _send(ex, node, pub, 0.0, _state(np.random.default_rng(7)))
+        assert spin_until(ex, lambda: markers and _drawn(markers[-1]) is not None)
+        assert _drawn(markers[-1]) == [(0.0, 0.5), (30.0, 0.5)]  # the waypoints at start
+        first = [(0.0, 0.0), (2.0, 0.0), (2.0, 3.0)]
+        path_pub.publish(_path(first))
+        assert spin_until(ex, lambda: _drawn(markers[-1]) == first)
+        bad = [(0.0, 0.0), (1.0, 1.0), (1.0, 1.0)]  # finite, two or more poses: drawable
+        path_pub.publish(_path(bad))
+        assert spin_until(ex, lambda: guidance.rejected == 1)
+        last = [(5.0, 5.0), (6.0, 5.0)]
+        path_pub.publish(_path(last))  # after the bad one on the same topic
+        assert spin_until(ex, lambda: _drawn(markers[-1]) == last)
+        drawn = [_drawn(m) for m in markers]
+        assert bad not in drawn and first in drawn
+        assert node.rejected == 0
+    finally:
+        ex.remove_node(guidance)
+        guidance.destroy_node()
         destroy(ex, [node, probe])
 
 
