@@ -396,9 +396,11 @@ def test_foxglove_layout_is_consistent():
     three_d = [v for k, v in layout['configById'].items() if k.startswith('3D!')]
     assert three_d and three_d[0]['topics']['/link_poses']['visible'] is True
     assert three_d[0]['followTf'] == 'world'
-    # display_node's markers (links, head, trail, and the path) in the frame of link_poses
+    # display_node's markers (links, head, trail, and the path) in the frame of link_poses,
+    # and the path guidance follows (not its input: a rejected path is never shown)
     assert three_d[0]['topics']['/markers']['visible'] is True
-    assert three_d[0]['topics']['/path']['visible'] is True
+    assert three_d[0]['topics']['/guidance/path']['visible'] is True
+    assert '/path' not in three_d[0]['topics']
     plots = [v for k, v in layout['configById'].items() if k.startswith('Plot!')]
     values = [p['value'] for plot in plots for p in plot['paths']]
     assert '/joint_states.position[0]' in values
