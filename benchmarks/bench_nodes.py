@@ -18,6 +18,12 @@ Usage::
   figures say how busy the machine was, the counts say why.
 * the median JointState round trip between two processes (ping and echo, no
   computation): the floor of a lockstep period across processes.
+* ``--display-ab`` (alone): the cost of display_node beside the multi-process
+  lockstep (100 Hz, EventsExecutor, as ``snake-ros bringup`` runs it): bringup's
+  node set with and without display_node, interleaved over ``--repeat`` rounds
+  (order swapped every round); the real-time factors, the ratio with / without of
+  each round, their median and range, and the CPU time per step of each node
+  (display_node's among them) over the run.
 
 Every process runs with ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST.
 """
@@ -52,31 +58,62 @@ def lockstep_in_process(duration, rate, executor, domain, output_rate=0.0, intra
     return s['real_time_factor']
 
 
-def lockstep_processes(duration, rate, executor, domain, output_rate=0.0, monitor_params=None):
-    """
-    Real-time factor of the four console scripts in lockstep, as sim_node reports it.
+def _cpu_seconds(pid):
+    """User + system CPU time [s] of a live process (/proc/PID/stat), or None."""
+    try:
+        with open(f'/proc/{pid}/stat') as f:
+            fields = f.read().rsplit(')', 1)[1].split()
+    except OSError:
+        return None
+    return (int(fields[11]) + int(fields[12])) / os.sysconf('SC_CLK_TCK')
 
+
+def lockstep_processes(duration, rate, executor, domain, output_rate=0.0, monitor_params=None,
+                       display=True, cpu=None):
+    """
+    Real-time factor of the node set's console scripts in lockstep, as sim_node reports it.
+
+    The four loop nodes, and display_node unless ``display`` is false (bringup's set).
     sim_node logs its sim time over the wall time from its first step to the end
     (its own steady clock: a listener's arrival times would include the listener's lag).
+    With a dict ``cpu``, the CPU time [s] each node but the simulator took from the
+    simulator's start-up line to its end is stored under the node's name (the run,
+    without the start-up of the processes: a figure that the machine's load does not
+    scale as it scales the real-time factor).
     """
     import re
     import tempfile
     env = dict(os.environ, ROS_DOMAIN_ID=str(domain))
     procs = []
-    with tempfile.TemporaryFile(mode='w+') as log:
+    with tempfile.NamedTemporaryFile(mode='w+') as log:
         try:
             procs = start_processes(
                 default_config_path(), duration, env=env, executor=executor,
                 node_params=dict(sim_node=dict(control_rate=float(rate),
                                                output_rate=float(output_rate)),
                                  monitor_node=dict(monitor_params or {})),
-                stdout=log, stderr=log)
-            procs[-1][1].wait(timeout=600)
+                stdout=log, stderr=log, display=display)
+            sim = procs[-1][1]
+            start = {}
+            if cpu is not None:
+                deadline = time.monotonic() + 600
+                with open(log.name) as reader:
+                    text = ''
+                    while sim.poll() is None and time.monotonic() < deadline and \
+                            '[sim_node]: complex model' not in text:
+                        text += reader.read()
+                        time.sleep(0.01)
+                start = {name: _cpu_seconds(p.pid) for name, p in procs[:-1]}
+            sim.wait(timeout=600)
+            for name, p in procs[:-1]:
+                end = _cpu_seconds(p.pid)
+                if end is not None and start.get(name) is not None:
+                    cpu[name] = end - start[name]
         finally:
             stop_processes(procs, grace=3.0)
-        log.seek(0)
-        found = re.findall(r'\[sim_node\]: stopped at .*\(([0-9.eE+-]+)x real time\)',
-                           log.read())
+        with open(log.name) as reader:
+            found = re.findall(r'\[sim_node\]: stopped at .*\(([0-9.eE+-]+)x real time\)',
+                               reader.read())
     return float(found[-1]) if found else float('nan')
 
 
@@ -273,6 +310,38 @@ def realtime_jitter(duration, rate, domain, executor='single', output_rate=0.0):
                 load_1min=[round(load, 1), round(os.getloadavg()[0], 1)])
 
 
+def display_ab(duration, rounds, domain, rate=100, executor='events'):
+    """
+    Real-time factors of the multi-process lockstep with and without display_node.
+
+    Interleaved: round k runs on then off (k even) or off then on (k odd), so that
+    a drift of the machine's speed falls on both alike; the ratio on / off of each
+    round is what is compared.
+    """
+    load = os.getloadavg()[0]
+    on, off, shown = [], [], []
+    steps = duration * rate
+    for k in range(max(1, rounds)):
+        for display in ((True, False) if k % 2 == 0 else (False, True)):
+            cpu = {}
+            rtf = lockstep_processes(duration, rate, executor, domain, display=display, cpu=cpu)
+            (on if display else off).append(rtf)
+            if display:
+                shown.append({name: round(1e6 * t / steps, 1) for name, t in cpu.items()})
+        print(json.dumps(dict(round=k, on=on[-1], off=off[-1], cpu_us_per_step=shown[-1])),
+              flush=True)
+    ratios = [a / b for a, b in zip(on, off)]
+    return {'lockstep processes, display on [x real time]': on,
+            'lockstep processes, display off [x real time]': off,
+            'median on / off': [float(np.median(on)), float(np.median(off))],
+            'ratio on / off per round': ratios,
+            'median ratio': float(np.median(ratios)),
+            'ratio range': [min(ratios), max(ratios)],
+            'CPU per step with display on [us] (each node but sim_node, each round)': shown,
+            'load average (1 min) before / after': [round(load, 1),
+                                                    round(os.getloadavg()[0], 1)]}
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument('--duration', type=float, default=2.0, help='lockstep sim time [s]')
@@ -286,9 +355,13 @@ def main():
     ap.add_argument('--echo-raw', action='store_true', help=argparse.SUPPRESS)
     ap.add_argument('--repeat', type=int, default=1,
                     help='runs per figure (the median is reported, and each run)')
+    ap.add_argument('--display-ab', action='store_true',
+                    help='only display_node on / off beside the 100 Hz multi-process lockstep')
     args = ap.parse_args()
     if args.echo is not None:
         return _echo(args.echo, args.echo_executor, args.echo_raw)
+    if args.display_ab:
+        return print(json.dumps(display_ab(args.duration, args.repeat, args.domain), indent=2))
     out = {}
 
     def measure(key, fn, *fn_args, **fn_kwargs):
