@@ -12,7 +12,11 @@ computes the links, CM, heading and CM velocity with
 ``cm_pose``) and ``odom`` (``odom_frame`` -> ``base_frame``)
 (:mod:`snake_ros.transport.display`: frames, marker namespaces). ``model_state``
 is subscribed best effort, keep last 1: the display never holds the lockstep back
-(a reliable reader that lags costs its writer resends). The path drawn is the
+(a reliable reader that lags costs its writer resends). On the middleware with a
+wall-rate limit the newest state is polled at ``max_display_wall_rate`` and the
+states in between wake nothing (:meth:`DisplayNode._take_states`); on the
+intra-process bus or with no limit (0) every state is taken and only its stamp read
+until a display is due. The path drawn is the
 one guidance follows: ``guidance/path`` (nav_msgs/Path, latched, published by
 ``guidance_node`` only when it accepts a path, so that a path guidance rejected
 is never drawn); an empty one removes the drawn path. A path with NaN, a single
@@ -26,6 +30,8 @@ import math
 import time
 
 from nav_msgs.msg import Odometry, Path
+from rclpy.clock import Clock, ClockType
+from rclpy.executors import SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from sensor_msgs.msg import JointState
@@ -74,11 +80,13 @@ class DisplayNode(IntraProcessMixin, Node):
         self.rejected = 0
         self.published = 0
         self.last_stamp = None  # ns of the newest model_state taken
+        self.taken = 0  # model_state messages taken (polled: one a poll at most)
         self._pub_markers = self.create_publisher(MarkerArray, 'markers', qos.STATE)
         self._pub_odom = self.create_publisher(Odometry, 'odom', qos.STATE)
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._taking = None  # how states are taken: ('each', subscription) or ('poll', ...)
         P.install(self, self.PARAMETERS, self._validate, self._apply)
-        self.create_subscription(JointState, 'model_state', self._on_state, DISPLAY_INPUT,
-                                 raw=self._wire.raw)
+        self._take_states()
         self.create_subscription(Path, 'guidance/path', self._on_path, qos.LATCHED)
 
     def _validate(self, values):
@@ -93,6 +101,65 @@ class DisplayNode(IntraProcessMixin, Node):
         self._wall_period = 1.0 / wall if wall > 0 else 0.0
         trail = getattr(self, '_trail', ())
         self._trail = collections.deque(trail, maxlen=max(1, values['trail_length']))
+        if getattr(self, '_taking', None) is not None:
+            self._take_states()
+
+    # taking model_state
+    def _take_states(self):
+        """
+        Subscribe to ``model_state`` as the wall rate and the transport ask (again if changed).
+
+        On the middleware with ``max_display_wall_rate`` > 0 the states are polled:
+        the subscription (best effort, keep last 1) is on a reader node of its own
+        (``_<name>_states``, hidden, its own global arguments off: it subscribes the
+        display's resolved ``model_state``) that no executor waits for, and a steady
+        timer at ``max_display_wall_rate`` spins it once without waiting, which takes
+        the newest state (:meth:`_on_polled`), so that the states in between wake
+        nothing here. Measured fed alone at 1000 states/s: 90-130 us of the process's
+        CPU a state when each one woke it, 60-70 us polled, 23-33 us the middleware's
+        delivery to a reader nothing spins (docs/benchmarks.md). On the intra-process
+        bus, where a state costs one call, or without a wall-rate limit, every state
+        is taken (:meth:`_on_state`).
+        """
+        poll = self.intra_process_bus is None and self._wall_period > 0
+        want = ('poll', self._wall_period) if poll else ('each', None)
+        if self._taking is not None and self._taking[:2] == want:
+            return
+        self._stop_taking()
+        if not poll:
+            sub = self.create_subscription(JointState, 'model_state', self._on_state,
+                                           DISPLAY_INPUT, raw=self._wire.raw)
+            self._taking = want + (sub,)
+            return
+        reader = Node(f'_{self.get_name()}_states', namespace=self.get_namespace(),
+                      context=self.context, use_global_arguments=False, enable_rosout=False,
+                      start_parameter_services=False)
+        reader.create_subscription(JointState, self.resolve_topic_name('model_state'),
+                                   self._on_polled, DISPLAY_INPUT, raw=self._wire.raw)
+        executor = SingleThreadedExecutor(context=self.context)
+        executor.add_node(reader)
+        timer = self.create_timer(self._wall_period, lambda: executor.spin_once(timeout_sec=0),
+                                  clock=self._steady)
+        self._taking = want + ((reader, executor, timer),)
+
+    def _stop_taking(self):
+        if self._taking is None:
+            return
+        kind, _, held = self._taking
+        self._taking = None
+        if kind == 'each':
+            self.destroy_subscription(held)
+            return
+        reader, executor, timer = held
+        self.destroy_timer(timer)
+        executor.remove_node(reader)
+        executor.shutdown(timeout_sec=0.0)
+        reader.destroy_node()
+
+    def destroy_node(self):
+        """As rclpy's, after the reader node of polled states (if any)."""
+        self._stop_taking()
+        return super().destroy_node()
 
     def _on_path(self, msg):
         try:
@@ -113,21 +180,38 @@ class DisplayNode(IntraProcessMixin, Node):
         if self._last is not None:
             self._publish(*self._last)
 
-    def _on_state(self, msg):
+    def _stamp(self, msg):
+        """Return the stamp [ns] of a state (a new run if it went back), None if unreadable."""
         try:
             ns = self._wire.stamp_ns(msg)
         except convert.ConversionError:
-            return self._reject('bad stamp')
+            self._reject('bad stamp')
+            return None
         self.last_stamp = ns
+        self.taken += 1
         if self._last is not None and ns < self._last[0]:
             self._trail.clear()  # a new run
             self._next = -math.inf
-        if ns < self._next:
+        return ns
+
+    def _on_state(self, msg):
+        """Take every state: displayed when due in sim time and in wall time."""
+        ns = self._stamp(msg)
+        if ns is None or ns < self._next:
             return  # between two displays: nothing but the stamp is read
         now = time.monotonic()
         if now < self._next_wall:
             return  # a fast lockstep run: no more displays than a screen shows
         self._next_wall = now + self._wall_period
+        self._display(msg, ns)
+
+    def _on_polled(self, msg):
+        """Take the newest state at a poll (the poll rate is the wall-rate limit)."""
+        ns = self._stamp(msg)
+        if ns is not None and ns >= self._next:
+            self._display(msg, ns)
+
+    def _display(self, msg, ns):
         try:
             ns, x = self._wire.model_state_from(msg)
             if x.size != self._plant.state_size:
@@ -136,7 +220,11 @@ class DisplayNode(IntraProcessMixin, Node):
             m = self._plant.measure(x)
         except (convert.ConversionError, ValueError) as exc:
             return self._reject(str(exc))
-        self._next = ns + self._period_ns
+        # the next display is due one period after this one was (display_rate on average
+        # when polled, whatever the phase of the polls), or one period after this state
+        # when that was more than a period late (a run faster than the displays)
+        due = self._next + self._period_ns
+        self._next = due if due > ns else ns + self._period_ns
         self._trail.append(display.point(m['cm']))
         self._publish(ns, m)
 

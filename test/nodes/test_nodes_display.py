@@ -10,6 +10,7 @@ from rclpy.parameter import Parameter
 from ros_helpers import destroy, Probe, spin_until, wait_matched
 from sensor_msgs.msg import JointState
 from snake_ros.nodes.display_node import DisplayNode
+from snake_ros.nodes.intra_process import IntraProcessBus
 from snake_ros.transport import convert, qos
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -24,10 +25,10 @@ def _state(rng):
                            rng.uniform(-1, 1, 2)])
 
 
-def _setup(ctx, **params):
+def _setup(ctx, intra_process=None, **params):
     params = dict(dict(n_links=N, link_length=L, max_display_wall_rate=0.0), **params)
-    node = DisplayNode(context=ctx, parameter_overrides=[Parameter(k, value=v)
-                                                         for k, v in params.items()])
+    node = DisplayNode(context=ctx, intra_process=intra_process,
+                       parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
     probe = Probe(ctx)
     markers = probe.listen(MarkerArray, 'markers', qos.STATE)
     odom = probe.listen(Odometry, 'odom', qos.STATE)
@@ -217,15 +218,60 @@ def test_bad_states_rejected(ros_context):
         destroy(ex, [node, probe])
 
 
-def test_wall_rate_limit(ros_context):
-    """With max_display_wall_rate, states arriving faster in wall time are not all drawn."""
-    node, probe, markers, odom, pub, ex = _setup(ros_context, display_rate=1000.0,
-                                                 max_display_wall_rate=0.5)
+def test_wall_rate_limit_when_every_state_is_taken(ros_context):
+    """On the bus (every state taken), states faster than max_display_wall_rate: not all drawn."""
+    node, probe, markers, odom, pub, ex = _setup(ros_context, IntraProcessBus(),
+                                                 display_rate=1000.0, max_display_wall_rate=0.5)
     try:
         rng = np.random.default_rng(6)
         for k in range(5):  # 1 ms of sim time apart: each one due by display_rate
             _send(ex, node, pub, k * 0.001, _state(rng))
         assert spin_until(ex, lambda: odom)
         assert node.published == 1  # all within 2 s of wall time: only the first one
+    finally:
+        destroy(ex, [node, probe])
+
+
+def _until_taken(ex, node, pub, t, x, timeout=15.0):
+    """Publish the state of ``t`` until the node took it (a subscription made meanwhile)."""
+    ns = convert.sec_to_ns(t)
+    msg = convert.model_state_msg(ns, x, 'complex', N)
+
+    def taken():
+        if node.last_stamp == ns:
+            return True
+        pub.publish(msg)
+        return False
+    assert spin_until(ex, taken, timeout, step=0.1)
+
+
+def test_polled_states_wake_the_node_once_a_poll(ros_context):
+    """On the middleware with a wall-rate limit the newest state is polled, the rest never taken.
+
+    Set at run time (from every state taken to polled and back). A burst of states
+    published without spinning: what is displayed in the end is the last one, and far
+    fewer states were taken than sent (each poll takes one, the newest).
+    """
+    node, probe, markers, odom, pub, ex = _setup(ros_context, display_rate=1000.0)
+    try:
+        rng = np.random.default_rng(8)
+        _send(ex, node, pub, 0.0, _state(rng))  # every state taken
+        assert spin_until(ex, lambda: node.published == 1)
+        assert node.set_parameters([Parameter('max_display_wall_rate', value=2.0)])[0].successful
+        _until_taken(ex, node, pub, 0.005, _state(rng))  # the new subscription matched
+        taken = node.taken
+        burst = [convert.sec_to_ns(0.01 + 0.001 * k) for k in range(50)]
+        for ns in burst:
+            pub.publish(convert.model_state_msg(ns, _state(rng), 'complex', N))
+        assert spin_until(ex, lambda: odom and convert.stamp_to_ns(odom[-1].header.stamp)
+                          == burst[-1], 15.0)
+        assert node.taken - taken < len(burst) // 2
+        assert node.rejected == 0
+        assert node.set_parameters([Parameter('max_display_wall_rate', value=0.0)])[0].successful
+        _until_taken(ex, node, pub, 1.0, _state(rng))
+        taken = node.taken
+        for k in range(1, 6):
+            _send(ex, node, pub, 1.0 + 0.001 * k, _state(rng))  # each one taken again
+        assert node.taken == taken + 5
     finally:
         destroy(ex, [node, probe])
