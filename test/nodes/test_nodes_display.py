@@ -10,6 +10,7 @@ from rclpy.parameter import Parameter
 from ros_helpers import destroy, Probe, spin_until, wait_matched
 from sensor_msgs.msg import JointState
 from snake_ros.nodes.display_node import DisplayNode
+from snake_ros.nodes.intra_process import IntraProcessBus
 from snake_ros.transport import convert, messages, qos
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -24,10 +25,10 @@ def _state(rng):
                            rng.uniform(-1, 1, 2)])
 
 
-def _setup(ctx, **params):
+def _setup(ctx, intra_process=None, **params):
     params = dict(dict(n_links=N, link_length=L, max_display_wall_rate=0.0), **params)
-    node = DisplayNode(context=ctx, parameter_overrides=[Parameter(k, value=v)
-                                                         for k, v in params.items()])
+    node = DisplayNode(context=ctx, intra_process=intra_process,
+                       parameter_overrides=[Parameter(k, value=v) for k, v in params.items()])
     probe = Probe(ctx)
     markers = probe.listen(MarkerArray, 'markers', qos.STATE)
     odom = probe.listen(Odometry, 'odom', qos.STATE)
@@ -130,21 +131,28 @@ def _path(points, frame='world'):
     return msg
 
 
+def _drawn(msg):
+    """The points of the path marker, or None (DELETE: no path drawn)."""
+    line = _by_ns(msg, 'path')[0]
+    if line.action == Marker.DELETE:
+        return None
+    assert line.type == Marker.LINE_STRIP
+    return [(p.x, p.y) for p in line.points]
+
+
 def test_path_drawn_and_bad_paths_rejected(ros_context):
-    """A path is drawn through its waypoints; one pose, NaN or another frame: kept the old."""
+    """guidance/path is drawn through its waypoints; one pose, NaN, another frame: the old kept."""
     node, probe, markers, odom, pub, ex = _setup(ros_context)
-    path_pub = probe.publisher(Path, 'path', qos.COMMAND)
+    path_pub = probe.publisher(Path, 'guidance/path', qos.LATCHED)
     try:
         assert wait_matched(ex, path_pub)
         _send(ex, node, pub, 0.0, _state(np.random.default_rng(1)))
         assert spin_until(ex, lambda: markers)
-        assert _by_ns(markers[-1], 'path')[0].action == Marker.DELETE  # none yet
+        assert _drawn(markers[-1]) is None  # none yet
         good = [(0.0, 0.5), (30.0, 0.5), (30.0, 10.0)]
         path_pub.publish(_path(good))
-        assert spin_until(ex, lambda: _by_ns(markers[-1], 'path')[0].action == Marker.ADD)
-        line = _by_ns(markers[-1], 'path')[0]
-        assert line.type == Marker.LINE_STRIP
-        assert [(p.x, p.y) for p in line.points] == good
+        assert spin_until(ex, lambda: _drawn(markers[-1]) is not None)
+        assert _drawn(markers[-1]) == good
         for bad in (_path([(1.0, 1.0)]), _path([(0.0, 0.0), (math.nan, 1.0)]),
                     _path(good[:2], frame='map')):
             before = node.rejected
@@ -153,8 +161,42 @@ def test_path_drawn_and_bad_paths_rejected(ros_context):
         n = len(markers)
         _send(ex, node, pub, 1.0, _state(np.random.default_rng(2)))
         assert spin_until(ex, lambda: len(markers) > n)
-        assert [(p.x, p.y) for p in _by_ns(markers[-1], 'path')[0].points] == good
+        assert _drawn(markers[-1]) == good
+        path_pub.publish(_path([]))  # guidance has no path (any more): none drawn
+        assert spin_until(ex, lambda: _drawn(markers[-1]) is None)
+        assert node.rejected == 3
     finally:
+        destroy(ex, [node, probe])
+
+
+def test_the_path_drawn_is_the_one_guidance_follows(ros_context):
+    """A path guidance accepts is drawn; one it rejects (a zero-length segment) never is."""
+    from snake_ros.nodes.guidance_node import GuidanceNode
+    guidance = GuidanceNode(context=ros_context, parameter_overrides=[
+        Parameter('waypoints', value='0,0.5 30,0.5')])
+    node, probe, markers, odom, pub, ex = _setup(ros_context)
+    ex.add_node(guidance)
+    path_pub = probe.publisher(Path, 'path', qos.COMMAND)
+    try:
+        assert wait_matched(ex, path_pub)
+        _send(ex, node, pub, 0.0, _state(np.random.default_rng(7)))
+        assert spin_until(ex, lambda: markers and _drawn(markers[-1]) is not None)
+        assert _drawn(markers[-1]) == [(0.0, 0.5), (30.0, 0.5)]  # the waypoints at start
+        first = [(0.0, 0.0), (2.0, 0.0), (2.0, 3.0)]
+        path_pub.publish(_path(first))
+        assert spin_until(ex, lambda: _drawn(markers[-1]) == first)
+        bad = [(0.0, 0.0), (1.0, 1.0), (1.0, 1.0)]  # finite, two or more poses: drawable
+        path_pub.publish(_path(bad))
+        assert spin_until(ex, lambda: guidance.rejected == 1)
+        last = [(5.0, 5.0), (6.0, 5.0)]
+        path_pub.publish(_path(last))  # after the bad one on the same topic
+        assert spin_until(ex, lambda: _drawn(markers[-1]) == last)
+        drawn = [_drawn(m) for m in markers]
+        assert bad not in drawn and first in drawn
+        assert node.rejected == 0
+    finally:
+        ex.remove_node(guidance)
+        guidance.destroy_node()
         destroy(ex, [node, probe])
 
 
@@ -176,15 +218,60 @@ def test_bad_states_rejected(ros_context):
         destroy(ex, [node, probe])
 
 
-def test_wall_rate_limit(ros_context):
-    """With max_display_wall_rate, states arriving faster in wall time are not all drawn."""
-    node, probe, markers, odom, pub, ex = _setup(ros_context, display_rate=1000.0,
-                                                 max_display_wall_rate=0.5)
+def test_wall_rate_limit_when_every_state_is_taken(ros_context):
+    """On the bus (every state taken), states faster than max_display_wall_rate: not all drawn."""
+    node, probe, markers, odom, pub, ex = _setup(ros_context, IntraProcessBus(),
+                                                 display_rate=1000.0, max_display_wall_rate=0.5)
     try:
         rng = np.random.default_rng(6)
         for k in range(5):  # 1 ms of sim time apart: each one due by display_rate
             _send(ex, node, pub, k * 0.001, _state(rng))
         assert spin_until(ex, lambda: odom)
         assert node.published == 1  # all within 2 s of wall time: only the first one
+    finally:
+        destroy(ex, [node, probe])
+
+
+def _until_taken(ex, node, pub, t, x, timeout=15.0):
+    """Publish the state of ``t`` until the node took it (a subscription made meanwhile)."""
+    ns = convert.sec_to_ns(t)
+    msg = messages.model_state_msg(ns, x, 'complex', N)
+
+    def taken():
+        if node.last_stamp == ns:
+            return True
+        pub.publish(msg)
+        return False
+    assert spin_until(ex, taken, timeout, step=0.1)
+
+
+def test_polled_states_wake_the_node_once_a_poll(ros_context):
+    """On the middleware with a wall-rate limit the newest state is polled, the rest never taken.
+
+    Set at run time (from every state taken to polled and back). A burst of states
+    published without spinning: what is displayed in the end is the last one, and far
+    fewer states were taken than sent (each poll takes one, the newest).
+    """
+    node, probe, markers, odom, pub, ex = _setup(ros_context, display_rate=1000.0)
+    try:
+        rng = np.random.default_rng(8)
+        _send(ex, node, pub, 0.0, _state(rng))  # every state taken
+        assert spin_until(ex, lambda: node.published == 1)
+        assert node.set_parameters([Parameter('max_display_wall_rate', value=2.0)])[0].successful
+        _until_taken(ex, node, pub, 0.005, _state(rng))  # the new subscription matched
+        taken = node.taken
+        burst = [convert.sec_to_ns(0.01 + 0.001 * k) for k in range(50)]
+        for ns in burst:
+            pub.publish(messages.model_state_msg(ns, _state(rng), 'complex', N))
+        assert spin_until(ex, lambda: odom and convert.stamp_to_ns(odom[-1].header.stamp)
+                          == burst[-1], 15.0)
+        assert node.taken - taken < len(burst) // 2
+        assert node.rejected == 0
+        assert node.set_parameters([Parameter('max_display_wall_rate', value=0.0)])[0].successful
+        _until_taken(ex, node, pub, 1.0, _state(rng))
+        taken = node.taken
+        for k in range(1, 6):
+            _send(ex, node, pub, 1.0 + 0.001 * k, _state(rng))  # each one taken again
+        assert node.taken == taken + 5
     finally:
         destroy(ex, [node, probe])
