@@ -58,8 +58,8 @@ _EXPORTS = {
     'plot_joints': 'plotting', 'plot_path': 'plotting', 'plot_run': 'plotting',
     'plot_sweep': 'plotting', 'plot_velocities': 'plotting', 'plot_velocity': 'plotting',
     'save_figure': 'plotting', 'write_plots': 'plotting',
-    'add_render_arguments': 'render', 'frame_times': 'render', 'MAX_FRAMES': 'render',
-    'render_file': 'render', 'run_render': 'render',
+    'add_render_arguments': 'render', 'AnimationFrames': 'render', 'frame_times': 'render',
+    'MAX_FRAMES': 'render', 'render_file': 'render', 'run_render': 'render',
     'add_analyze_arguments': 'command', 'json_safe': 'command', 'run_analyze': 'command',
     'summary_text': 'command',
 }
