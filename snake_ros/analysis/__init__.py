@@ -60,6 +60,7 @@ _EXPORTS = {
     'save_figure': 'plotting', 'write_plots': 'plotting',
     'add_render_arguments': 'render', 'AnimationFrames': 'render', 'frame_times': 'render',
     'MAX_FRAMES': 'render', 'render_file': 'render', 'run_render': 'render',
+    'write_gif': 'render', 'write_mp4': 'render',
     'add_analyze_arguments': 'command', 'json_safe': 'command', 'run_analyze': 'command',
     'summary_text': 'command',
 }

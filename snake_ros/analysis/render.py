@@ -14,6 +14,7 @@ import sys
 import imageio.v3 as iio
 from matplotlib.transforms import Bbox
 import numpy as np
+from PIL import Image
 
 from .bodies import body_frames, link_segments
 from .logs import AnalysisError, load_log
@@ -109,16 +110,12 @@ def render_file(path, output, fps=20.0, speed=1.0, camera='fixed', namespace=Non
     if used_speed > speed * (1 + 1e-9):
         notes.append(f'speed raised from {speed:g} to {used_speed:.3g} to keep <= {max_frames} '
                      'frames')
-    drawn = AnimationFrames(data, t, xy, yaw, idx, camera, size, dpi)
-    frames = np.stack([f[..., :3].copy() for f in drawn])
+    frames = AnimationFrames(data, t, xy, yaw, idx, camera, size, dpi)
     try:
-        if ext == '.gif':
-            iio.imwrite(output, frames, extension='.gif', duration=1000.0 / fps, loop=0)
-        else:
-            iio.imwrite(output, frames, extension='.mp4', fps=fps)
+        count = (write_gif if ext == '.gif' else write_mp4)(output, frames, fps)
     except OSError as exc:
         raise AnalysisError(f'cannot write {output}: {exc.strerror or exc}') from None
-    return dict(output=os.fspath(output), frames=len(frames), fps=fps, speed=used_speed,
+    return dict(output=os.fspath(output), frames=count, fps=fps, speed=used_speed,
                 source=source, link_length=data.link_length,
                 link_length_source=data.link_length_source, notes=notes)
 
@@ -334,6 +331,95 @@ class _StaticBackground:
                 canvas.restore_region(self._paste)
             else:
                 self._ax.draw_artist(self._legend)
+
+
+# ---------------------------------------------------------------- writers
+
+GIF_EXACT_COLOURS = 64
+
+
+def _rgb_keys(rgba):
+    """Colours of an (H, W, 4) uint8 RGBA image as (H, W) integers r + g 2**8 + b 2**16."""
+    return np.ascontiguousarray(rgba).view('<u4')[..., 0] & 0xFFFFFF
+
+
+def _key_rgb(keys):
+    keys = np.asarray(keys, np.int64)
+    return np.stack([keys & 255, (keys >> 8) & 255, (keys >> 16) & 255], axis=-1)
+
+
+class _GifPalette:
+    """
+    One palette of at most 256 colours for every frame, and the lookup into it.
+
+    From a few frames: all their colours if they have at most 256, else their
+    ``GIF_EXACT_COLOURS`` most frequent colours exactly (the background, the
+    links, the text) and the rest from Pillow's maximum-coverage quantizer.
+    :meth:`indices` maps a colour of the palette to itself and any other to
+    the nearest palette colour (Euclidean in RGB), remembered per colour.
+    """
+
+    def __init__(self, samples):
+        keys, counts = np.unique(np.concatenate([_rgb_keys(s).ravel() for s in samples]),
+                                 return_counts=True)
+        if keys.size > 256:
+            top = keys[np.argsort(-counts, kind='stable')[:GIF_EXACT_COLOURS]]
+            mosaic = Image.fromarray(np.concatenate([s[..., :3] for s in samples], axis=0))
+            quant = mosaic.quantize(256 - top.size, method=Image.Quantize.MAXCOVERAGE,
+                                    dither=Image.Dither.NONE)
+            used = sorted(i for _, i in quant.getcolors(256))
+            rgb = np.array(quant.getpalette(), np.int64).reshape(-1, 3)[used]
+            rest = rgb[:, 0] | (rgb[:, 1] << 8) | (rgb[:, 2] << 16)
+            keys = np.concatenate([top, np.setdiff1d(rest, top)])
+        self.rgb = _key_rgb(keys)
+        self._lut = np.full(1 << 24, -1, np.int16)
+        self._lut[keys] = np.arange(keys.size)
+
+    def indices(self, rgba):
+        """Palette indices, shape (H, W) uint8, of an (H, W, 4) RGBA image."""
+        keys = _rgb_keys(rgba)
+        ix = self._lut[keys]
+        missing = ix < 0
+        if missing.any():
+            new = np.unique(keys[missing])
+            dist = ((_key_rgb(new)[:, None, :] - self.rgb[None]) ** 2).sum(axis=-1)
+            self._lut[new] = dist.argmin(axis=1)
+            ix = self._lut[keys]
+        return ix.astype(np.uint8)
+
+
+def write_gif(output, frames, fps, samples=8):
+    """
+    Write ``frames`` as a looping GIF at ``fps`` frames per second; return the frame count.
+
+    ``frames`` is a sequence of (H, W, 4) RGBA uint8 images (e.g.
+    :class:`AnimationFrames`; alpha ignored). One palette for all frames
+    (:class:`_GifPalette`, from ``samples`` frames spread over the animation)
+    instead of Pillow quantizing every frame; Pillow then stores each frame as
+    the rectangle that changed from the frame before.
+    """
+    count = len(frames)
+    picks = np.unique(np.linspace(0, count - 1, min(samples, count)).round().astype(int))
+    palette = _GifPalette([np.array(frames[int(f)]) for f in picks])
+    colours = palette.rgb.astype(np.uint8).tobytes()
+    images = []
+    for f in range(count):
+        image = Image.fromarray(palette.indices(frames[f]))
+        image.putpalette(colours)
+        images.append(image)
+    images[0].save(output, format='GIF', save_all=True, append_images=images[1:],
+                   duration=1000.0 / fps, loop=0)
+    return count
+
+
+def write_mp4(output, frames, fps):
+    """Write ``frames`` ((H, W, 4) RGBA uint8 each) as an MP4 via imageio; return the count."""
+    first = frames[0]
+    video = np.empty((len(frames),) + first.shape[:2] + (3,), np.uint8)
+    for f in range(len(frames)):
+        video[f] = frames[f][..., :3]
+    iio.imwrite(output, video, extension='.mp4', fps=fps)
+    return len(video)
 
 
 # ---------------------------------------------------------------- command line
