@@ -282,19 +282,120 @@ def test_cli_analyze_summary_json_and_plots(log, tmp_path):
         assert os.path.getsize(p) > 5000
 
 
+def _gif_frames(path):
+    """The decoded frames of a GIF, shape (n, H, W, 3) uint8."""
+    from PIL import Image
+    with Image.open(path) as im:
+        frames = []
+        for k in range(im.n_frames):
+            im.seek(k)
+            frames.append(np.asarray(im.convert('RGB')))
+    return np.stack(frames)
+
+
+def _near(frames, rgb, tol=40):
+    """Pixels per frame within ``tol`` levels (each channel) of colour ``rgb``, shape (n,)."""
+    close = (np.abs(frames.astype(int) - np.array(rgb)) <= tol).all(axis=-1)
+    return close.reshape(len(frames), -1).sum(axis=1)
+
+
+def _check_frames(frames, count, width, height):
+    """Frame count and size, and every frame shows the links and the head, moving."""
+    import matplotlib.colors as mcolors
+    assert frames.shape == (count, height, width, 3)
+    blue = [round(255 * c) for c in mcolors.to_rgb('C0')]  # the links
+    red = [round(255 * c) for c in mcolors.to_rgb('C3')]  # the head
+    # N = 6 links of 3 pt (>= 1.5 px at 40 dpi) spanning >= 0.84 m of a view <= 3 m wide
+    assert (_near(frames, blue) > 20).all()
+    assert (_near(frames, red) > 0).all()
+    assert (_near(frames, (255, 255, 255), tol=0) > 0.3 * width * height).all()
+    assert not np.array_equal(frames[0], frames[-1])
+
+
 def test_render_gif(log, tmp_path):
     out = str(tmp_path / 'snake.gif')
     info = analysis.render_file(log, out, fps=10, speed=2.0, size=(3.0, 3.0), dpi=60)
     assert info['frames'] == 41  # 8 s at 2x, 10 fps: 40 steps + the first frame
     with open(out, 'rb') as f:
         assert f.read(6) == b'GIF89a'
-    from PIL import Image
-    with Image.open(out) as im:
-        assert im.n_frames == info['frames'] > 1
+    _check_frames(_gif_frames(out), 41, 180, 180)  # 3 in at 60 dpi
     info = analysis.render_file(log, out.replace('.gif', '_f.gif'), fps=50, speed=0.1,
                                 camera='follow', size=(2.0, 2.0), dpi=40, max_frames=30)
     assert info['frames'] <= 30
     assert any('speed raised' in n for n in info['notes'])
+    _check_frames(_gif_frames(out.replace('.gif', '_f.gif')), info['frames'], 80, 80)
+
+
+@pytest.mark.parametrize('camera', ['fixed', 'follow'])
+def test_animation_frames_are_full_draws(log, camera):
+    """Each frame (fixed camera: the static part restored, the rest drawn) is a full draw."""
+    data = analysis.load_log(log, need_links=True)
+    t, xy, yaw, _ = analysis.body_frames(data)
+    idx, _ = analysis.frame_times(t, 10.0, 2.0)
+    # 2 in at 50 dpi: the legend covers part of the path, so both ways of drawing it run
+    frames = analysis.AnimationFrames(data, t, xy, yaw, idx, camera, (2.0, 2.0), 50)
+    full = analysis.AnimationFrames(data, t, xy, yaw, idx, camera, (2.0, 2.0), 50,
+                                    full_draw=True)
+    assert len(frames) == len(full) == len(idx) and frames.shape == (100, 100)
+    drawn = np.stack([frames[f][..., :3].copy() for f in range(len(frames))])
+    for f in range(len(full)):
+        assert np.array_equal(drawn[f], full[f][..., :3]), f
+    assert np.array_equal(frames[-1], full[len(full) - 1])
+    _check_frames(drawn, len(idx), 100, 100)
+    with pytest.raises(IndexError):
+        frames[len(frames)]
+
+
+def test_animation_frames_trail_under_the_legend():
+    """The CM trail runs into the legend (upper left): frames before and after are full draws."""
+    from types import SimpleNamespace
+    n, length, k = 4, 0.25, 30
+    t = np.linspace(0.0, 3.0, k)
+    s = t / t[-1]
+    # the body slides along y = 0 (the view: x -0.625..1.625, y -1.125..1.125); the
+    # trail goes from its start to the upper left corner, under the legend from s ~ 0.8
+    xy = np.stack([np.column_stack([s + length * (j - 1.5), np.zeros(k)]) for j in range(n)],
+                  axis=1)
+    data = SimpleNamespace(link_length=length, t_pose=t,
+                           p=np.column_stack([0.5 - 1.1 * s, 1.1 * s]))
+    yaw = np.zeros((k, n))
+    idx = np.arange(k)
+    frames = analysis.AnimationFrames(data, t, xy, yaw, idx, 'fixed', (2.5, 2.5), 60)
+    full = analysis.AnimationFrames(data, t, xy, yaw, idx, 'fixed', (2.5, 2.5), 60,
+                                    full_draw=True)
+    for f in range(k):
+        assert np.array_equal(frames[f], full[f]), f
+
+
+def test_write_gif_palette(tmp_path):
+    """Up to 256 colours are kept exactly; beyond that the most frequent ones are."""
+    rng = np.random.default_rng(5)
+    few = rng.integers(0, 256, (40, 3), dtype=np.uint8)
+    frames = [np.full((30, 40, 4), 255, np.uint8) for _ in range(5)]
+    for k, frame in enumerate(frames):
+        frame[..., :3] = few[rng.integers(0, 40, (30, 40))]
+        frame[k, k] = (0, 0, 0, 255)
+    out = str(tmp_path / 'few.gif')
+    assert analysis.write_gif(out, frames, 10.0) == 5
+    assert np.array_equal(_gif_frames(out), np.stack([f[..., :3] for f in frames]))
+    many = [np.full((60, 60, 4), 255, np.uint8) for _ in range(3)]
+    for frame in many:  # 1200 random colours on a white background
+        frame[:20, :, :3] = rng.integers(0, 256, (20, 60, 3), dtype=np.uint8)
+    out = str(tmp_path / 'many.gif')
+    assert analysis.write_gif(out, many, 10.0) == 3
+    decoded = _gif_frames(out).astype(int)
+    assert (decoded[:, 20:] == 255).all()
+    assert np.abs(decoded - np.stack([f[..., :3] for f in many])).mean() < 10
+
+
+def test_render_mp4(log, tmp_path):
+    pytest.importorskip('imageio_ffmpeg')
+    import imageio
+    out = str(tmp_path / 'snake.mp4')
+    info = analysis.render_file(log, out, fps=10, speed=4.0, size=(3.2, 3.2), dpi=50)
+    with imageio.get_reader(out) as reader:
+        assert reader.count_frames() == info['frames'] == 21
+        assert reader.get_data(0).shape == (160, 160, 3)
 
 
 def test_cli_render_and_bad_output(log, tmp_path):
