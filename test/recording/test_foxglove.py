@@ -134,8 +134,7 @@ def test_live_topics_decode_and_equal_the_log(ros_context, tmp_path):
         chan = client.channels['/cm_pose']
         assert chan['schemaName'] == 'geometry_msgs/msg/PoseStamped'
         assert chan['schema'] == schema_text('geometry_msgs/msg/PoseStamped')
-        client.send(op='subscribe', subscriptions=[{'id': 7, 'channelId': chan['id']}])
-        spin_until(ex, lambda: client.poll() or False, timeout=0.5)  # the server takes it
+        assert subscribe(client, 7, chan['id'])
         sent = [(0.5 * k, 0.1 * k, -0.2 * k) for k in range(5)]
         for t, x, y in sent:
             pose_pub.publish(_pose(t, x, y))
@@ -233,13 +232,22 @@ def test_bringup_options():
         bringup_node_params(parser.parse_args(['--foxglove-host', '::1']))
 
 
-def test_in_process_bringup_serves_the_robot(domain_id):
-    """bringup --in-process --foxglove: a client gets display_node's markers, and they decode."""
+def test_in_process_bringup_serves_the_robot(ros_context, domain_id):
+    """
+    bringup --in-process --foxglove: a client gets display_node's markers, and they decode.
+
+    The run starts only once the client is subscribed: sim_node waits for a cm_pose
+    subscriber beyond bringup's own two (the monitor and its recorder), a node of this
+    test that subscribes once the server has taken the client's subscription
+    (:func:`subscribe`). A lockstep run of 8 s took 0.4-1.9 s of wall time here; a
+    client subscribing while it ran could come after its end (channels closed).
+    """
     import threading
 
     from snake_ros.cli.bringup import run_in_process
 
     port = free_port()
+    gate = Probe(ros_context, name='foxglove_gate')  # never spun: it only counts as matched
     got = {}
     errors = []
 
@@ -247,13 +255,13 @@ def test_in_process_bringup_serves_the_robot(domain_id):
         try:
             c = connect_when_up(port)
             try:
-                while '/markers' not in c.channels:
-                    c.poll(timeout=0.5)
+                assert poll_until(c, lambda: '/markers' in c.channels), 'no /markers channel'
                 chan = c.channels['/markers']
-                c.send(op='subscribe', subscriptions=[{'id': 1, 'channelId': chan['id']}])
-                while not c.messages:
-                    c.poll(timeout=0.5)
+                assert subscribe(c, 1, chan['id']), 'the subscription was not taken'
+                gate.listen(PoseStamped, 'cm_pose', qos.STATE)  # the sim may start
+                assert poll_until(c, lambda: c.messages), 'no marker arrived'
                 got['channel'], got['data'] = chan, c.messages[0][2]
+                got['subscriptions'] = {sub for sub, _, _ in c.messages}
             finally:
                 c.close()
         except Exception as exc:  # noqa: BLE001 - reported by the test thread
@@ -261,15 +269,65 @@ def test_in_process_bringup_serves_the_robot(domain_id):
 
     thread = threading.Thread(target=client, daemon=True)
     thread.start()
-    summary = run_in_process(duration=8.0, domain_id=domain_id, timeout=240,
-                             node_params={'monitor_node': {'foxglove_port': port,
-                                                           'coefficients_source': 'given'}})
-    thread.join(timeout=30)
-    assert summary['sim']['finished']
+    try:
+        summary = run_in_process(duration=8.0, domain_id=domain_id, timeout=240,
+                                 node_params={'monitor_node': {'foxglove_port': port,
+                                                               'coefficients_source': 'given'},
+                                              'sim_node': {'start_subscribers': 3}})
+        thread.join(timeout=60)
+    finally:
+        gate.destroy_node()
+    assert not thread.is_alive(), 'the client did not finish'
     assert not errors, errors
+    assert summary['sim']['finished']
+    assert got['subscriptions'] == {1}
     msg = _decode(got['channel'], got['data'])
     links = [m for m in msg.markers if m.ns == 'links']
     assert len(links) == 10 and all(math.isclose(m.scale.x, 0.14) for m in links)
+
+
+def subscribe(client, sub_id, channel_id, timeout=120.0):
+    """
+    Subscribe ``sub_id`` to ``channel_id``; True once the server has taken it.
+
+    A subscription to a channel id that does not exist, sent after it, is answered
+    with an error status once the server has handled the first (it handles a client's
+    messages in order). foxglove-sdk sends a channel's advertisement before it notes
+    the channel as advertised to the client, so a subscription sent on receipt can be
+    refused ('Unknown channel ID'); it is then sent again.
+    """
+    import time
+    deadline = time.monotonic() + timeout
+    unknown = max(c['id'] for c in client.channels.values()) + 1_000_000
+    taken = None
+    while taken is None:
+        taken = _subscribe_once(client, sub_id, channel_id, unknown, deadline - time.monotonic())
+    return taken
+
+
+def _subscribe_once(client, sub_id, channel_id, unknown, timeout):
+    """One try of :func:`subscribe`: True taken, None refused, False no answer in time."""
+    n = len(client.status)
+    client.send(op='subscribe', subscriptions=[{'id': sub_id, 'channelId': channel_id}])
+    client.send(op='subscribe', subscriptions=[{'id': sub_id + 1, 'channelId': unknown}])
+
+    def answers():
+        return [s['message'] for s in client.status[n:]]
+
+    if not poll_until(client, lambda: f'Unknown channel ID: {unknown}' in answers(), timeout):
+        return False
+    return None if f'Unknown channel ID: {channel_id}' in answers() else True
+
+
+def poll_until(client, predicate, timeout=120.0):
+    """Take the client's frames until ``predicate()`` is true or ``timeout`` [s] passes."""
+    import time
+    deadline = time.monotonic() + timeout
+    while not predicate():
+        if time.monotonic() > deadline:
+            return False
+        client.poll(timeout=0.5)
+    return True
 
 
 def connect_when_up(port, timeout=120.0):
