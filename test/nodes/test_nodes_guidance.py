@@ -246,12 +246,16 @@ def test_guided_lockstep_equals_run_guided(ros_context, intra_process):
     for n in list(nodes.values()) + [probe]:
         ex.add_node(n)
     spinner = ex if bus is None else BusExecutor(bus, ex)
+    final = convert.sec_to_ns(DURATION)
     try:
         sim = nodes['sim_node']
-        assert spin_until(spinner, lambda: sim.finished, 180.0)
+        assert spin_until(spinner, lambda: sim.finished, 180.0), 'the sim did not finish'
         guidance = nodes['guidance_node']
-        spin_until(spinner, lambda: len(states) > int(round(DURATION / 0.01))
-                   and guidance.status()['t'] == DURATION, 5.0)
+        # the last state, not a count: a state unanswered for resend_period (wall) is sent
+        # again, so on a loaded machine more than the 201 states arrive before the last one
+        assert spin_until(spinner, lambda: guidance.status()['t'] == DURATION and any(
+            convert.stamp_to_ns(m.header.stamp) == final for m in states), 120.0), \
+            f'no state of t = {DURATION} s, or guidance did not take it'
         ref = run_guided(parse_waypoints(PATH), snake=SnakeParams(n_links=6),
                          gait=GaitParams(0.5, 1.3, 0.4, 0.0), params=GuidanceParams(0.5, 0.05),
                          k_theta=0.8, max_offset=0.4, duration=DURATION, dt=0.01)
@@ -296,7 +300,7 @@ def test_guided_processes_equal_run_guided(ros_context, ros_env):
         assert spin_until(ex, lambda: sim.poll() is not None, 180.0), 'sim did not finish'
         assert sim.returncode == 0
         assert spin_until(ex, lambda: any(convert.stamp_to_ns(m.header.stamp) == final
-                                          for m in poses), 10.0)
+                                          for m in poses), 60.0), 'no cm_pose of the end'
         msg = [m for m in poses if convert.stamp_to_ns(m.header.stamp) == final][-1]
         values = load_parameters(config)
         _, gait, gains, _ = params_from_mapping(values)
