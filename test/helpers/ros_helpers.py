@@ -1,8 +1,10 @@
-"""Helpers for the node tests: bounded spinning and a message collector."""
+"""Helpers for the node tests: bounded spinning, a message collector, teardown."""
 
 import time
 
+import rclpy
 from rclpy.node import Node
+from snake_ros.cli.bringup import stop_processes
 
 
 def spin_until(executor, predicate, timeout=10.0, step=0.05):
@@ -53,3 +55,32 @@ def destroy(executor, nodes):
         executor.remove_node(node)
         node.destroy_node()
     executor.shutdown(timeout_sec=1.0)
+
+
+def leave(executor, nodes, context, procs, grace=3.0):
+    """
+    Tear down a test that started node processes: this process leaves the graph first.
+
+    Destroy ``nodes`` (the probe), shut the executor down and shut ``context`` down
+    (its DDS participant goes), and only then stop ``procs`` (``(name, Popen)``
+    pairs, bringup's ``stop_processes``: SIGINT, SIGTERM, SIGKILL, ``grace`` s
+    each). A participant still in the graph while its peers exit can hang in a
+    Fast DDS 3.2 discovery deadlock; left first, it sees none of them go. The waits
+    are bounded (1 s for the executor, ``grace`` per signal), and the processes are
+    stopped even if the first steps raise.
+
+    Returns
+    -------
+    dict
+        ``{name: exit code}`` of ``procs``.
+
+    """
+    try:
+        destroy(executor, nodes)
+    finally:
+        try:
+            if context.ok():
+                rclpy.shutdown(context=context)
+        finally:
+            codes = stop_processes(procs, grace=grace)
+    return codes

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from rclpy.executors import SingleThreadedExecutor
 from rclpy.parameter import Parameter
-from ros_helpers import destroy, Probe, spin_until, wait_matched
+from ros_helpers import destroy, leave, Probe, spin_until, wait_matched
 from sensor_msgs.msg import JointState
 from snake_ros.cli.bringup import create_nodes, with_path
 from snake_ros.core.guidance import GuidanceParams, LOSGuidance, parse_waypoints, run_guided
@@ -245,7 +245,7 @@ def test_guided_lockstep_equals_run_guided(ros_context, intra_process):
 
 def test_guided_processes_equal_run_guided(ros_context, ros_env):
     """Five processes (bringup's start_processes with a path): the final CM is the offline one."""
-    from snake_ros.cli.bringup import start_processes, stop_processes
+    from snake_ros.cli.bringup import start_processes
     from snake_ros.core.config import default_config_path, load_parameters, params_from_mapping
 
     config = default_config_path()
@@ -277,8 +277,7 @@ def test_guided_processes_equal_run_guided(ros_context, ros_env):
         np.testing.assert_allclose([msg.pose.position.x, msg.pose.position.y], ref.p[-1],
                                    rtol=0, atol=1e-9)
     finally:
-        stop_processes(procs, grace=2.0)
-        destroy(ex, [probe])
+        leave(ex, [probe], ros_context, procs, grace=2.0)
 
 
 def test_gait_heading_sync_waits_for_both_inputs_of_a_tick(ros_context):

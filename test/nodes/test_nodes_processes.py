@@ -7,8 +7,8 @@ from geometry_msgs.msg import PoseStamped
 import numpy as np
 import pytest
 from rclpy.executors import SingleThreadedExecutor
-from ros_helpers import destroy, Probe, spin_until
-from snake_ros.cli.bringup import start_processes, stop_processes
+from ros_helpers import leave, Probe, spin_until
+from snake_ros.cli.bringup import start_processes
 from snake_ros.core.config import default_config_path, load_parameters, params_from_mapping
 from snake_ros.core.params import SnakeParams
 from snake_ros.core.simulate import run_held
@@ -48,8 +48,7 @@ def test_four_processes_lockstep(ros_context, ros_env, executor):
         codes = {name: proc.wait(timeout=60.0) for name, proc in procs[:-1]}
         assert all(rc in (0, -signal.SIGINT) for rc in codes.values()), codes
     finally:
-        stop_processes(procs, grace=2.0)
-        destroy(ex, [probe])
+        leave(ex, [probe], ros_context, procs, grace=2.0)
 
 
 def test_invalid_parameter_exits_1(ros_env):

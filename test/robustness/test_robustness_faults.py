@@ -22,7 +22,7 @@ from geometry_msgs.msg import PoseStamped
 import numpy as np
 import pytest
 from rclpy.executors import SingleThreadedExecutor
-from ros_helpers import destroy, Probe, spin_until
+from ros_helpers import leave, Probe, spin_until
 from sensor_msgs.msg import JointState
 
 from snake_ros.cli.bringup import node_command, stop_processes
@@ -161,8 +161,7 @@ def test_controller_killed_realtime_zero_torque(ros_context, ros_env, tmp_path):
             np.any(m.effort) for m in joints[-10:]), 60.0)
         assert procs[2][1].poll() is None  # the simulator stayed up
     finally:
-        stop_processes(procs, grace=3.0)
-        destroy(ex, [probe])
+        leave(ex, [probe], ros_context, procs, grace=3.0)
 
 
 @pytest.mark.slow
@@ -210,8 +209,7 @@ def test_controller_killed_lockstep_waits_and_resumes(ros_context, ros_env, tmp_
         np.testing.assert_allclose(got[final], ref.x[-1], rtol=0, atol=1e-9)
         assert 'resent states' in _log(tmp_path, 'sim_node')
     finally:
-        stop_processes(procs, grace=3.0)
-        destroy(ex, [probe])
+        leave(ex, [probe], ros_context, procs, grace=3.0)
 
 
 def _config():
@@ -284,8 +282,7 @@ def test_recorder_sigkill_readable_and_restart_new_file(ros_context, ros_env, tm
             assert reader.counts().get('/model_state', 0) > 10
         assert f'recording to {new}' in _log(tmp_path, 'record2')
     finally:
-        stop_processes(procs, grace=3.0)
-        destroy(ex, [probe])
+        leave(ex, [probe], ros_context, procs, grace=3.0)
 
 
 @pytest.mark.slow
