@@ -99,13 +99,39 @@ def _applied(joints, cmds):
                 if convert.stamp_to_ns(m.header.stamp) <= last and np.any(m.effort)})
 
 
-def _past_hold(joints, cmds, diags, timeout):
-    """Whether joint states and sim diagnostics reach newest command + timeout + 5 steps."""
-    end = max(convert.stamp_to_ns(m.header.stamp) for m in cmds) + convert.sec_to_ns(
-        timeout + 0.05)
-    return (any(convert.stamp_to_ns(m.header.stamp) > end for m in joints)
-            and any(convert.stamp_to_ns(d.header.stamp) > end for d in diags
-                    if d.status and d.status[0].hardware_id == 'snake_ros/sim'))
+def _newest(msgs):
+    return max(convert.stamp_to_ns(m.header.stamp) for m in msgs)
+
+
+def _zeros_after(joints, cmds):
+    """Stamps [ns] of the joint states with zero effort after the newest command received."""
+    last = _newest(cmds)
+    return [ns for ns, e in _effort_at(joints) if ns > last and np.all(e == 0)]
+
+
+def _timeouts(diags):
+    """(stamp [ns], command_timeouts) of the simulator's diagnostics."""
+    return [(convert.stamp_to_ns(d.header.stamp),
+             int({kv.key: kv.value for kv in d.status[0].values}['command_timeouts']))
+            for d in diags if d.status and d.status[0].hardware_id == 'snake_ros/sim']
+
+
+def _zero_seen(joints, cmds, diags, log):
+    """
+    Whether this listener has seen the input go to zero after the newest command.
+
+    A joint state with zero effort after it, five more steps of states from there
+    (to see it stay zero), a simulator diagnostic stamped after the first zero with
+    more command timeouts than the last one before the newest command (the zero
+    input of the first tick counts one too), and the warning in the log ``log()``.
+    """
+    zero = _zeros_after(joints, cmds)
+    if not zero or _newest(joints) < zero[0] + convert.sec_to_ns(0.05):
+        return False
+    counts = _timeouts(diags)
+    before = max((c for ns, c in counts if ns <= _newest(cmds)), default=0)
+    return (any(ns > zero[0] and c > before for ns, c in counts)
+            and 'zero input' in log())
 
 
 @pytest.mark.slow
@@ -132,13 +158,15 @@ def test_controller_killed_realtime_zero_torque(ros_context, ros_env, tmp_path):
         # long after its joint_commands: once only from 0.91 s, with commands from 0)
         assert spin_until(ex, lambda: len(cmds) > 50 and _applied(joints, cmds) >= 2, 60.0)
         _kill(procs[1][1])
-        # until the simulator is past the hold (a listener's lag is no fixed time)
-        assert spin_until(ex, lambda: _past_hold(joints, cmds, diags, timeout), 60.0)
-        last_cmd = max(convert.stamp_to_ns(m.header.stamp) for m in cmds)
+        # until this listener sees the zero input applied, said so and counted (a
+        # listener's lag is no fixed time: a bounded wait on what it receives)
+        assert spin_until(ex, lambda: _zero_seen(joints, cmds, diags,
+                                                 lambda: _log(tmp_path, 'sim_node')), 60.0), \
+            'the input never went to zero'
+        last_cmd = _newest(cmds)
         efforts = _effort_at(joints)
         after = [(ns, e) for ns, e in efforts if ns > last_cmd]
-        zero = [ns for ns, e in after if np.all(e == 0)]
-        assert zero, 'the input never went to zero'
+        zero = _zeros_after(joints, cmds)
         # the probe can miss the last commands (the killed writer takes them along); the
         # simulator's own record is the input it held: the run of equal efforts before zero
         before = [(ns, e) for ns, e in efforts if ns < zero[0]]
@@ -148,10 +176,6 @@ def test_controller_killed_realtime_zero_torque(ros_context, ros_env, tmp_path):
         # within its command timeout (+ one period for the hold, + one of slack)
         assert (zero[0] - last_cmd) * 1e-9 <= timeout + 0.02 + 1e-9
         assert all(np.all(e == 0) for ns, e in after if ns >= zero[0])
-        values = [{kv.key: kv.value for kv in d.status[0].values} for d in diags
-                  if d.status and d.status[0].hardware_id == 'snake_ros/sim']
-        assert values and int(values[-1]['command_timeouts']) > 0
-        assert 'zero input' in _log(tmp_path, 'sim_node')
         # a restarted controller takes over again
         n_cmd = len(cmds)
         procs.append(_start('controller_node', ros_env, common, tmp_path, tag='controller2'))
