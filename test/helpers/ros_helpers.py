@@ -1,10 +1,15 @@
 """Helpers for the node tests: bounded spinning, a message collector, teardown."""
 
+from pathlib import Path
 import time
 
 import rclpy
 from rclpy.node import Node
 from snake_ros.cli.bringup import stop_processes
+from snake_ros.recording.ros_distro import installed_ros_distro
+
+# Fast DDS profile of a process on UDPv4 over 127.0.0.1 alone (see udp_loopback_env)
+UDP_LOOPBACK_PROFILE = Path(__file__).resolve().parents[1] / 'data' / 'fastdds_udp_loopback.xml'
 
 
 def spin_until(executor, predicate, timeout=10.0, step=0.05):
@@ -84,3 +89,34 @@ def leave(executor, nodes, context, procs, grace=3.0):
         finally:
             codes = stop_processes(procs, grace=grace)
     return codes
+
+
+def udp_loopback_env(env):
+    """
+    ``env`` for a child process whose Fast DDS participant uses UDPv4 on 127.0.0.1 alone.
+
+    For a process a test SIGKILLs. Fast DDS's shared-memory transport has a
+    receiving process lock a port in /dev/shm while it takes from it; SIGKILLed
+    meanwhile, it leaves the lock taken, and its peers' writers to that port stall
+    (seconds, or for good). Without shared memory no other process writes into its
+    memory. ``FASTDDS_BUILTIN_TRANSPORTS=UDPv4`` does not do this: with
+    ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST`` rmw_fastrtps (Jazzy 8.4, Kilted
+    9.3) turns Fast DDS's builtin transports off and adds its own shared-memory
+    and UDPv4 transports. With ``SYSTEM_DEFAULT`` it leaves the transports to the
+    profile ``test/data/fastdds_udp_loopback.xml``: UDPv4 bound to 127.0.0.1,
+    127.0.0.1 as initial peer, no multicast; DDS stays on loopback all the same.
+    Fast DDS 3 (Kilted) reads ``FASTDDS_DEFAULT_PROFILES_FILE``, 2.14 (Jazzy)
+    ``FASTRTPS_DEFAULT_PROFILES_FILE`` (on Kilted that one logs a deprecation warning).
+    """
+    profile = str(UDP_LOOPBACK_PROFILE)
+    env = dict(env, ROS_AUTOMATIC_DISCOVERY_RANGE='SYSTEM_DEFAULT',
+               FASTDDS_DEFAULT_PROFILES_FILE=profile)
+    if installed_ros_distro(env) in ('humble', 'jazzy'):
+        env['FASTRTPS_DEFAULT_PROFILES_FILE'] = profile
+    return env
+
+
+def shm_ports(pid):
+    """The Fast DDS shared-memory ports (``/dev/shm/fastdds_port*``) process ``pid`` maps."""
+    with open(f'/proc/{pid}/maps') as fh:
+        return sorted({line.split()[-1] for line in fh if '/dev/shm/fastdds_port' in line})

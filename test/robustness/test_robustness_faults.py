@@ -22,7 +22,8 @@ from geometry_msgs.msg import PoseStamped
 import numpy as np
 import pytest
 from rclpy.executors import SingleThreadedExecutor
-from ros_helpers import leave, Probe, spin_until
+from ros_helpers import leave, Probe, shm_ports, spin_until, UDP_LOOPBACK_PROFILE
+from ros_helpers import udp_loopback_env
 from sensor_msgs.msg import JointState
 
 from snake_ros.cli.bringup import node_command, stop_processes
@@ -39,24 +40,27 @@ FAULTS = []
 
 def _start(name, env, params, log_dir, tag=None, module=False, killed=False):
     """
-    Start a node process; ``killed``: one this test SIGKILLs, on UDP alone.
+    Start a node process; ``killed``: one this test SIGKILLs, on UDP over loopback alone.
 
     Fast DDS's shared-memory transport locks a port of the receiving process while
     it takes from it; a process SIGKILLed meanwhile leaves the lock taken, and a
-    writer to that port then waits 1 s for it per try until the port is given up (a
-    publish here blocked 1.0 s, then 2.0 s, in 1 of 30 kills of a subscriber
-    process). That stops the realtime simulator's steps for seconds and holds up
-    the timer thread that sends a participant's discovery announcements; a
-    participant removed while that thread is busy can deadlock the process in Fast
-    DDS (the discovery lock against the timer thread): this test's process hung so,
-    for good, in 1 of 6 runs beside two busy processes. The process to be killed
-    announces only UDP locators, so no other process writes into its memory.
+    writer to that port then waits for it (a publish here blocked 1.0 s, then
+    2.0 s, in 1 of 30 kills of a subscriber process; once the lockstep simulator
+    stopped for good 2 s after the recorder was killed: it never stepped again nor
+    answered the restarted recorder's discovery). That stops the simulator's steps
+    and holds up the timer thread that sends a participant's discovery
+    announcements; a participant removed while that thread is busy can deadlock
+    the process in Fast DDS (the discovery lock against the timer thread). The
+    process to be killed has no shared-memory transport (``udp_loopback_env``;
+    ``FASTDDS_BUILTIN_TRANSPORTS`` alone is overridden by rmw_fastrtps), so no
+    other process writes into its memory; :func:`_kill` checks that it maps no
+    shared-memory port.
     """
     cmd = node_command(name, CONFIG, params=dict(params))
     if module:
         cmd = [sys.executable, '-m', f'snake_ros.nodes.{name}'] + cmd[cmd.index('--executor'):]
     if killed:
-        env = dict(env, FASTDDS_BUILTIN_TRANSPORTS='UDPv4')
+        env = udp_loopback_env(env)
     log = open(os.path.join(str(log_dir), f'{tag or name}.log'), 'w')
     proc = subprocess.Popen(cmd, env=env, start_new_session=True, stdout=log,
                             stderr=subprocess.STDOUT)
@@ -69,13 +73,15 @@ def _log(log_dir, tag):
 
 
 def _kill(proc):
+    # no peer writes into the memory of a process killed here (see _start)
+    assert not shm_ports(proc.pid), shm_ports(proc.pid)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait(timeout=10)
     FAULTS.append('SIGKILL')
 
 
 def _env_ok(proc, env):
-    """The child runs on this test's domain, DDS confined to localhost."""
+    """The child runs on this test's domain, DDS confined to loopback (or UDP on it alone)."""
     import time
     deadline = time.monotonic() + 10.0
     while True:  # right after the fork the child may still show this process's environment
@@ -84,7 +90,9 @@ def _env_ok(proc, env):
         if b'ROS_AUTOMATIC_DISCOVERY_RANGE' in penv or time.monotonic() > deadline:
             break
         time.sleep(0.05)
-    assert penv.get(b'ROS_AUTOMATIC_DISCOVERY_RANGE') == b'LOCALHOST'
+    assert penv.get(b'ROS_AUTOMATIC_DISCOVERY_RANGE') == b'LOCALHOST' or (
+        penv.get(b'ROS_AUTOMATIC_DISCOVERY_RANGE') == b'SYSTEM_DEFAULT'
+        and penv.get(b'FASTDDS_DEFAULT_PROFILES_FILE') == str(UDP_LOOPBACK_PROFILE).encode())
     assert penv[b'ROS_DOMAIN_ID'] == env['ROS_DOMAIN_ID'].encode()
 
 
