@@ -22,7 +22,8 @@ from geometry_msgs.msg import PoseStamped
 import numpy as np
 import pytest
 from rclpy.executors import SingleThreadedExecutor
-from ros_helpers import destroy, Probe, spin_until
+from ros_helpers import leave, Probe, shm_ports, spin_until, UDP_LOOPBACK_PROFILE
+from ros_helpers import udp_loopback_env
 from sensor_msgs.msg import JointState
 
 from snake_ros.cli.bringup import node_command, stop_processes
@@ -39,24 +40,27 @@ FAULTS = []
 
 def _start(name, env, params, log_dir, tag=None, module=False, killed=False):
     """
-    Start a node process; ``killed``: one this test SIGKILLs, on UDP alone.
+    Start a node process; ``killed``: one this test SIGKILLs, on UDP over loopback alone.
 
     Fast DDS's shared-memory transport locks a port of the receiving process while
     it takes from it; a process SIGKILLed meanwhile leaves the lock taken, and a
-    writer to that port then waits 1 s for it per try until the port is given up (a
-    publish here blocked 1.0 s, then 2.0 s, in 1 of 30 kills of a subscriber
-    process). That stops the realtime simulator's steps for seconds and holds up
-    the timer thread that sends a participant's discovery announcements; a
-    participant removed while that thread is busy can deadlock the process in Fast
-    DDS (the discovery lock against the timer thread): this test's process hung so,
-    for good, in 1 of 6 runs beside two busy processes. The process to be killed
-    announces only UDP locators, so no other process writes into its memory.
+    writer to that port then waits for it (a publish here blocked 1.0 s, then
+    2.0 s, in 1 of 30 kills of a subscriber process; once the lockstep simulator
+    stopped for good 2 s after the recorder was killed: it never stepped again nor
+    answered the restarted recorder's discovery). That stops the simulator's steps
+    and holds up the timer thread that sends a participant's discovery
+    announcements; a participant removed while that thread is busy can deadlock
+    the process in Fast DDS (the discovery lock against the timer thread). The
+    process to be killed has no shared-memory transport (``udp_loopback_env``;
+    ``FASTDDS_BUILTIN_TRANSPORTS`` alone is overridden by rmw_fastrtps), so no
+    other process writes into its memory; :func:`_kill` checks that it maps no
+    shared-memory port.
     """
     cmd = node_command(name, CONFIG, params=dict(params))
     if module:
         cmd = [sys.executable, '-m', f'snake_ros.nodes.{name}'] + cmd[cmd.index('--executor'):]
     if killed:
-        env = dict(env, FASTDDS_BUILTIN_TRANSPORTS='UDPv4')
+        env = udp_loopback_env(env)
     log = open(os.path.join(str(log_dir), f'{tag or name}.log'), 'w')
     proc = subprocess.Popen(cmd, env=env, start_new_session=True, stdout=log,
                             stderr=subprocess.STDOUT)
@@ -69,13 +73,15 @@ def _log(log_dir, tag):
 
 
 def _kill(proc):
+    # no peer writes into the memory of a process killed here (see _start)
+    assert not shm_ports(proc.pid), shm_ports(proc.pid)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait(timeout=10)
     FAULTS.append('SIGKILL')
 
 
 def _env_ok(proc, env):
-    """The child runs on this test's domain, DDS confined to localhost."""
+    """The child runs on this test's domain, DDS confined to loopback (or UDP on it alone)."""
     import time
     deadline = time.monotonic() + 10.0
     while True:  # right after the fork the child may still show this process's environment
@@ -84,7 +90,9 @@ def _env_ok(proc, env):
         if b'ROS_AUTOMATIC_DISCOVERY_RANGE' in penv or time.monotonic() > deadline:
             break
         time.sleep(0.05)
-    assert penv.get(b'ROS_AUTOMATIC_DISCOVERY_RANGE') == b'LOCALHOST'
+    assert penv.get(b'ROS_AUTOMATIC_DISCOVERY_RANGE') == b'LOCALHOST' or (
+        penv.get(b'ROS_AUTOMATIC_DISCOVERY_RANGE') == b'SYSTEM_DEFAULT'
+        and penv.get(b'FASTDDS_DEFAULT_PROFILES_FILE') == str(UDP_LOOPBACK_PROFILE).encode())
     assert penv[b'ROS_DOMAIN_ID'] == env['ROS_DOMAIN_ID'].encode()
 
 
@@ -99,13 +107,39 @@ def _applied(joints, cmds):
                 if convert.stamp_to_ns(m.header.stamp) <= last and np.any(m.effort)})
 
 
-def _past_hold(joints, cmds, diags, timeout):
-    """Whether joint states and sim diagnostics reach newest command + timeout + 5 steps."""
-    end = max(convert.stamp_to_ns(m.header.stamp) for m in cmds) + convert.sec_to_ns(
-        timeout + 0.05)
-    return (any(convert.stamp_to_ns(m.header.stamp) > end for m in joints)
-            and any(convert.stamp_to_ns(d.header.stamp) > end for d in diags
-                    if d.status and d.status[0].hardware_id == 'snake_ros/sim'))
+def _newest(msgs):
+    return max(convert.stamp_to_ns(m.header.stamp) for m in msgs)
+
+
+def _zeros_after(joints, cmds):
+    """Stamps [ns] of the joint states with zero effort after the newest command received."""
+    last = _newest(cmds)
+    return [ns for ns, e in _effort_at(joints) if ns > last and np.all(e == 0)]
+
+
+def _timeouts(diags):
+    """(stamp [ns], command_timeouts) of the simulator's diagnostics."""
+    return [(convert.stamp_to_ns(d.header.stamp),
+             int({kv.key: kv.value for kv in d.status[0].values}['command_timeouts']))
+            for d in diags if d.status and d.status[0].hardware_id == 'snake_ros/sim']
+
+
+def _zero_seen(joints, cmds, diags, log):
+    """
+    Whether this listener has seen the input go to zero after the newest command.
+
+    A joint state with zero effort after it, five more steps of states from there
+    (to see it stay zero), a simulator diagnostic stamped after the first zero with
+    more command timeouts than the last one before the newest command (the zero
+    input of the first tick counts one too), and the warning in the log ``log()``.
+    """
+    zero = _zeros_after(joints, cmds)
+    if not zero or _newest(joints) < zero[0] + convert.sec_to_ns(0.05):
+        return False
+    counts = _timeouts(diags)
+    before = max((c for ns, c in counts if ns <= _newest(cmds)), default=0)
+    return (any(ns > zero[0] and c > before for ns, c in counts)
+            and 'zero input' in log())
 
 
 @pytest.mark.slow
@@ -132,13 +166,15 @@ def test_controller_killed_realtime_zero_torque(ros_context, ros_env, tmp_path):
         # long after its joint_commands: once only from 0.91 s, with commands from 0)
         assert spin_until(ex, lambda: len(cmds) > 50 and _applied(joints, cmds) >= 2, 60.0)
         _kill(procs[1][1])
-        # until the simulator is past the hold (a listener's lag is no fixed time)
-        assert spin_until(ex, lambda: _past_hold(joints, cmds, diags, timeout), 60.0)
-        last_cmd = max(convert.stamp_to_ns(m.header.stamp) for m in cmds)
+        # until this listener sees the zero input applied, said so and counted (a
+        # listener's lag is no fixed time: a bounded wait on what it receives)
+        assert spin_until(ex, lambda: _zero_seen(joints, cmds, diags,
+                                                 lambda: _log(tmp_path, 'sim_node')), 60.0), \
+            'the input never went to zero'
+        last_cmd = _newest(cmds)
         efforts = _effort_at(joints)
         after = [(ns, e) for ns, e in efforts if ns > last_cmd]
-        zero = [ns for ns, e in after if np.all(e == 0)]
-        assert zero, 'the input never went to zero'
+        zero = _zeros_after(joints, cmds)
         # the probe can miss the last commands (the killed writer takes them along); the
         # simulator's own record is the input it held: the run of equal efforts before zero
         before = [(ns, e) for ns, e in efforts if ns < zero[0]]
@@ -148,10 +184,6 @@ def test_controller_killed_realtime_zero_torque(ros_context, ros_env, tmp_path):
         # within its command timeout (+ one period for the hold, + one of slack)
         assert (zero[0] - last_cmd) * 1e-9 <= timeout + 0.02 + 1e-9
         assert all(np.all(e == 0) for ns, e in after if ns >= zero[0])
-        values = [{kv.key: kv.value for kv in d.status[0].values} for d in diags
-                  if d.status and d.status[0].hardware_id == 'snake_ros/sim']
-        assert values and int(values[-1]['command_timeouts']) > 0
-        assert 'zero input' in _log(tmp_path, 'sim_node')
         # a restarted controller takes over again
         n_cmd = len(cmds)
         procs.append(_start('controller_node', ros_env, common, tmp_path, tag='controller2'))
@@ -161,8 +193,7 @@ def test_controller_killed_realtime_zero_torque(ros_context, ros_env, tmp_path):
             np.any(m.effort) for m in joints[-10:]), 60.0)
         assert procs[2][1].poll() is None  # the simulator stayed up
     finally:
-        stop_processes(procs, grace=3.0)
-        destroy(ex, [probe])
+        leave(ex, [probe], ros_context, procs, grace=3.0)
 
 
 @pytest.mark.slow
@@ -210,8 +241,7 @@ def test_controller_killed_lockstep_waits_and_resumes(ros_context, ros_env, tmp_
         np.testing.assert_allclose(got[final], ref.x[-1], rtol=0, atol=1e-9)
         assert 'resent states' in _log(tmp_path, 'sim_node')
     finally:
-        stop_processes(procs, grace=3.0)
-        destroy(ex, [probe])
+        leave(ex, [probe], ros_context, procs, grace=3.0)
 
 
 def _config():
@@ -284,8 +314,7 @@ def test_recorder_sigkill_readable_and_restart_new_file(ros_context, ros_env, tm
             assert reader.counts().get('/model_state', 0) > 10
         assert f'recording to {new}' in _log(tmp_path, 'record2')
     finally:
-        stop_processes(procs, grace=3.0)
-        destroy(ex, [probe])
+        leave(ex, [probe], ros_context, procs, grace=3.0)
 
 
 @pytest.mark.slow
