@@ -108,6 +108,10 @@ def udp_loopback_env(env):
     Fast DDS 3 (Kilted) reads ``FASTDDS_DEFAULT_PROFILES_FILE``, 2.14 (Jazzy)
     ``FASTRTPS_DEFAULT_PROFILES_FILE`` (on Kilted that one logs a deprecation warning).
     """
+    # without the profile SYSTEM_DEFAULT would discover by multicast on every interface
+    if not UDP_LOOPBACK_PROFILE.is_file():
+        raise FileNotFoundError(f'the loopback-only Fast DDS profile is missing: '
+                                f'{UDP_LOOPBACK_PROFILE}')
     profile = str(UDP_LOOPBACK_PROFILE)
     env = dict(env, ROS_AUTOMATIC_DISCOVERY_RANGE='SYSTEM_DEFAULT',
                FASTDDS_DEFAULT_PROFILES_FILE=profile)
