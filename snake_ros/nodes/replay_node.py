@@ -23,6 +23,7 @@ parameters (``-p rate:=2.0`` etc. apply otherwise).
 """
 
 import argparse
+import faulthandler
 import sys
 
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
@@ -34,6 +35,11 @@ from rclpy.parameter import Parameter
 
 from snake_ros.recording.errors import BagError
 from snake_ros.recording.replay import Replayer
+
+from .runner import (DeferredSigint, EXIT_FAULT, InputFaults, RCLError, ros_args_error,
+                     spin_once)
+
+EXIT_WATCHDOG = 20.0  # wall time [s] of a shutdown after which all tracebacks go to stderr
 
 
 class ReplayNode(Node):
@@ -152,9 +158,16 @@ def _overrides(args):
     return over
 
 
-def run_replay(args, ros_args=None):
+def run_replay(args, ros_args=None, exit_watchdog=0.0):
     """
     Replay as parsed by :func:`add_replay_arguments`; returns the exit status.
+
+    SIGINT is handled as in :func:`snake_ros.nodes.runner.run` (no
+    KeyboardInterrupt inside the spin loop: :class:`~snake_ros.nodes.runner.DeferredSigint`),
+    and it stops the playback thread at once, in the signal handler; the loop
+    ends, the thread is joined, and only then are the node and the context
+    destroyed. A publish of the thread that races rclpy's shutdown of the context
+    is a stop, not a playback error.
 
     Parameters
     ----------
@@ -162,11 +175,17 @@ def run_replay(args, ros_args=None):
         ``file``, ``rate``, ``loop``, ``topics``, ``start_offset``, ``clock``.
     ros_args : list of str, optional
         Full argv passed to ``rclpy.init`` (for ``--ros-args``).
+    exit_watchdog : float, optional
+        If > 0 (the ``replay_node`` process): should the shutdown take longer than
+        this [s, wall time], every thread's traceback is written to stderr
+        (:func:`faulthandler.dump_traceback_later`), so that a hang says where.
 
     Returns
     -------
     int
-        0 at the end of the log or on Ctrl-C, 2 for a bad file or arguments.
+        0 at the end of the log or on SIGINT/SIGTERM, 1 for a playback error, 2 for
+        a bad file or arguments, :data:`~snake_ros.nodes.runner.EXIT_FAULT` if a
+        service request failed without end.
 
     """
     rate = getattr(args, 'rate', None)
@@ -176,8 +195,21 @@ def run_replay(args, ros_args=None):
     if (getattr(args, 'start_offset', None) or 0.0) < 0.0:
         print('replay: --start-offset must be >= 0', file=sys.stderr)
         return 2
+    sigint = DeferredSigint()
+    sigint.install()  # before rclpy.init, whose handler chains to the one installed now
+    try:
+        return _replay(args, ros_args, sigint, exit_watchdog)
+    finally:
+        sigint.restore()
+
+
+def _replay(args, ros_args, sigint, exit_watchdog):
     context = rclpy.Context()
-    rclpy.init(args=ros_args, context=context)
+    try:
+        rclpy.init(args=ros_args, context=context)
+    except RCLError as exc:
+        print(f'replay: {ros_args_error(exc, ros_args or [])}', file=sys.stderr)
+        return 2
     node = None
     executor = SingleThreadedExecutor(context=context)
     try:
@@ -188,22 +220,44 @@ def run_replay(args, ros_args=None):
                   file=sys.stderr)
             return 2
         executor.add_node(node)
+        faults = InputFaults(node)
+        sigint.on_signal = node.replayer.request_stop
+        sigint.deferred = True
         node.start()
-        while context.ok() and not node.done:
-            executor.spin_once(timeout_sec=0.1)
+        while (context.ok() and not sigint.received and not node.done
+               and faults.fatal is None):
+            spin_once(executor, faults, 0.1)
+        sigint.deferred = False
+        node.replayer.stop()  # the thread ends before the context goes down (ours)
+        if faults.fatal is not None:
+            node.get_logger().fatal(faults.fatal)
+            return EXIT_FAULT
         if node.replayer.error is not None:
             return 1
+        if sigint.received or not context.ok():
+            return 0  # SIGINT, SIGTERM
         node.get_logger().info(f'replay finished: {sum(node.replayer.published.values())} '
                                'messages published')
         return 0
     except (KeyboardInterrupt, ExternalShutdownException):
         return 0
-    finally:
-        executor.shutdown()
-        if node is not None:
-            node.destroy_node()
+    except RCLError:
         if context.ok():
-            rclpy.shutdown(context=context)
+            raise
+        return 0  # the signal's shutdown of the context raced rcl (see runner.run)
+    finally:
+        sigint.deferred = False
+        if exit_watchdog > 0:
+            faulthandler.dump_traceback_later(exit_watchdog, exit=False)
+        try:
+            if node is not None:
+                executor.remove_node(node)
+                node.destroy_node()
+            executor.shutdown(timeout_sec=1.0)
+            rclpy.try_shutdown(context=context)
+        finally:
+            if exit_watchdog > 0:
+                faulthandler.cancel_dump_traceback_later()
 
 
 def replay_main(args):
@@ -219,7 +273,7 @@ def main(argv=None):
         prog='replay_node', description='Replay a snake_ros / rosbag2 MCAP log.')
     add_replay_arguments(parser)
     args = parser.parse_args(remove_ros_args(argv)[1:])
-    return run_replay(args, ros_args=argv)
+    return run_replay(args, ros_args=argv, exit_watchdog=EXIT_WATCHDOG)
 
 
 if __name__ == '__main__':

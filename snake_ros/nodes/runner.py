@@ -295,24 +295,35 @@ def _release(entity):
         group.ending_execution(entity)
 
 
-class _Sigint:
+class DeferredSigint:
     """
     Python's SIGINT handler while :func:`run` runs: KeyboardInterrupt, except in the spin loop.
 
-    In the spin loop (``deferred`` true) it only sets ``received``: a
-    KeyboardInterrupt raised in a message constructor that rclpy runs inside
-    ``take_message`` would become a RuntimeError there (see the module docstring).
-    rclpy's C handler, installed by ``rclpy.init`` and chained to this one, shuts
-    the contexts down, which ends the loop.
+    In the spin loop (``deferred`` true) it only sets ``received`` (and calls
+    ``on_signal``, if given, in the main thread): a KeyboardInterrupt raised in a
+    message constructor that rclpy runs inside ``take_message`` would become a
+    RuntimeError there (see the module docstring). rclpy's C handler, installed by
+    ``rclpy.init`` and chained to this one, shuts the contexts down, which ends
+    the loop.
+
+    Parameters
+    ----------
+    on_signal : callable, optional
+        Called without arguments at each SIGINT (replay_node: stop the playback
+        thread at once).
+
     """
 
-    def __init__(self):
+    def __init__(self, on_signal=None):
         self.received = False
         self.deferred = False
+        self.on_signal = on_signal
         self._previous = None
 
     def __call__(self, signum, frame):
         self.received = True
+        if self.on_signal is not None:
+            self.on_signal()
         if not self.deferred:
             raise KeyboardInterrupt
 
@@ -463,7 +474,7 @@ def run(node_cls, argv=None):
         # malformed --ros-args, e.g. a params file rcl cannot parse
         return _fail(node_cls.NODE_NAME, ros_args_error(exc, argv))
     args = build_parser(node_cls).parse_args(ros_free[1:])
-    sigint = _Sigint()
+    sigint = DeferredSigint()
     sigint.install()  # before rclpy.init, whose handler chains to the one installed now
     try:
         return _run(node_cls, argv, args, sigint)

@@ -143,6 +143,8 @@ class Replayer:
         try:
             self.play()
         except Exception as exc:  # noqa: BLE001 - reported through .error and the logger
+            if self._stop.is_set() or not self.node.context.ok():
+                return  # a publish raced the stop or the context's shutdown (SIGINT): a stop
             self.error = exc
             self.node.get_logger().error(f'replay failed: {exc}')
 
@@ -160,10 +162,18 @@ class Replayer:
         self._thread.join(timeout)
         return not self._thread.is_alive()
 
-    def stop(self, timeout=5.0):
-        """Stop playback and join the thread."""
+    def request_stop(self):
+        """Ask the playback to stop, without waiting (safe from a signal handler)."""
         self._stop.set()
-        self.wait(timeout)
+
+    def stop(self, timeout=5.0):
+        """Stop playback and join the thread; returns whether it ended within ``timeout`` s."""
+        self._stop.set()
+        ended = self.wait(timeout)
+        if not ended:
+            self.node.get_logger().warning(
+                f'the playback thread did not end within {timeout:g} s of the stop')
+        return ended
 
     def close(self):
         """Stop, destroy the publishers and close the file."""

@@ -198,3 +198,68 @@ def test_ros_args_rate_out_of_range_exits_2(ros_env, log_file):
     out = _run([log_file, '--ros-args', '-p', 'rate:=500.0'], ros_env)
     assert out.returncode == 2 and 'out of range' in out.stderr
     assert 'Traceback' not in out.stderr
+
+
+def test_replay_node_looping_exits_0_on_sigint(ros_context, ros_env, log_file):
+    """replay_node --loop, playing, then SIGINT: exit 0, no traceback, each of 3 times."""
+    import signal
+
+    from rclpy.executors import SingleThreadedExecutor
+    from rclpy.node import Node
+    from sensor_msgs.msg import JointState
+    node = Node('sigint_listener', context=ros_context)
+    executor = SingleThreadedExecutor(context=ros_context)
+    executor.add_node(node)
+    got = []
+    node.create_subscription(JointState, '/snake/joint_states', got.append, 10)
+    try:
+        for attempt in range(3):
+            proc = subprocess.Popen(
+                [sys.executable, '-m', 'snake_ros.nodes.replay_node', log_file, '--loop',
+                 '--rate', '20'], env=ros_env, stdout=subprocess.PIPE,
+                stderr=subprocess.STDOUT, text=True, start_new_session=True)
+            try:
+                n0 = len(got)
+                # playing: messages of a later loop arrive (the first could be a resend)
+                assert _spin_until(executor, lambda: proc.poll() is not None
+                                   or len(got) >= n0 + 2 * N, 60.0), 'nothing replayed'
+                assert proc.poll() is None, proc.communicate()[0][-2000:]
+                proc.send_signal(signal.SIGINT)
+                out, _ = proc.communicate(timeout=30)
+            finally:
+                if proc.poll() is None:
+                    proc.kill()
+                    proc.communicate()
+            assert proc.returncode == 0, f'attempt {attempt}: exit {proc.returncode}\n{out}'
+            assert 'Traceback' not in out and 'replay failed' not in out, out
+    finally:
+        executor.remove_node(node)
+        node.destroy_node()
+        executor.shutdown(timeout_sec=1.0)
+
+
+def test_publish_racing_the_context_shutdown_is_a_stop(domain_id, log_file):
+    """The context shut down under a playing Replayer (as SIGINT does): no playback error."""
+    import rclpy
+    from rclpy.node import Node
+
+    from snake_ros.recording.replay import Replayer
+    context = rclpy.Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    node = Node('racer', context=context)
+    rep = None
+    try:
+        rep = Replayer(node, log_file, rate=100.0, loop=True, topics=['/snake/other'])
+        rep.start()
+        end = time.monotonic() + 10.0
+        while rep.published['/snake/other'] < 2 and time.monotonic() < end:
+            time.sleep(0.01)
+        assert rep.published['/snake/other'] >= 2
+        rclpy.shutdown(context=context)  # no stop: the next publish fails
+        assert rep.wait(10.0), 'the playback thread did not end'
+        assert rep.error is None, rep.error
+    finally:
+        if rep is not None:
+            rep.stop()
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
