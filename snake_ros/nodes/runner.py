@@ -64,7 +64,6 @@ try:
 except ImportError:  # pragma: no cover - other rclpy layouts
     RCLError = RuntimeError
 
-from .parameters import help_text, ParameterError
 
 EXECUTORS = ('single', 'events')
 EXIT_FAULT = 3  # a take or callback failed without end (FAULT_WINDOW)
@@ -382,6 +381,7 @@ def topics_text(topics):
 
 def build_parser(node_cls):
     """Build the argparse parser whose --help lists the node's parameters and topics."""
+    from .parameters import help_text  # the node classes import it; replay_node need not
     epilog = (f'parameters (--ros-args -p NAME:=VALUE or --params-file FILE):\n'
               f'{help_text(node_cls.PARAMETERS)}\n\ntopics (relative to the namespace; '
               f'-r __ns:=/NS):\n{topics_text(node_cls.TOPICS)}')
@@ -483,6 +483,7 @@ def run(node_cls, argv=None):
 
 
 def _run(node_cls, argv, args, sigint):
+    from .parameters import ParameterError  # as in build_parser
     try:
         rclpy.init(args=argv)
     except RCLError as exc:
