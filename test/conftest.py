@@ -18,9 +18,15 @@ LOCK_DIR = os.path.join('/tmp', 'snake_ros_domains')
 DOMAIN_RANGE = range(1, 101)
 
 
+_TAKEN = [0]  # domains this run has taken so far
+
+
 def _acquire_domain():
     os.makedirs(LOCK_DIR, exist_ok=True)
-    start = os.getpid() % len(DOMAIN_RANGE)
+    # each test of a run on the next domain id: a Fast DDS shared-memory port that a
+    # killed process of one test left locked in /dev/shm is not the next test's port
+    start = (os.getpid() + _TAKEN[0]) % len(DOMAIN_RANGE)
+    _TAKEN[0] += 1
     ids = list(DOMAIN_RANGE)
     for k in range(len(ids)):
         dom = ids[(start + k) % len(ids)]

@@ -151,11 +151,15 @@ def test_sigterm_finishes_file(tmp_path, ros_env):
 
 def test_sigkill_loses_at_most_about_one_second(tmp_path, ros_env):
     from snake_ros.recording import BagReader
+    from ros_helpers import shm_ports, udp_loopback_env  # not in the child: run as a script
     path = str(tmp_path / 'kill.mcap')
-    proc = _start(path, ros_env)
+    # SIGKILLed on UDP over loopback alone: a shared-memory port it held locked would stay
+    # locked in /dev/shm for the later tests of this run, which share its domain id
+    proc = _start(path, udp_loopback_env(ros_env))
     out = [b'', b'']
     try:
         _wait_line(proc, 'RECORDING', 30.0, out)
+        assert not shm_ports(proc.pid), 'the process to be killed maps shared-memory ports'
         time.sleep(3.0)  # some flushes (flush_period 1 s) before the kill
         kill_ns = time.time_ns()
         proc.send_signal(signal.SIGKILL)
