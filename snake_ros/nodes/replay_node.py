@@ -195,12 +195,9 @@ def run_replay(args, ros_args=None, exit_watchdog=0.0):
     if (getattr(args, 'start_offset', None) or 0.0) < 0.0:
         print('replay: --start-offset must be >= 0', file=sys.stderr)
         return 2
-    sigint = DeferredSigint()
-    sigint.install()  # before rclpy.init, whose handler chains to the one installed now
-    try:
+    # installed before rclpy.init, whose handler chains to the one installed now
+    with DeferredSigint() as sigint:
         return _replay(args, ros_args, sigint, exit_watchdog)
-    finally:
-        sigint.restore()
 
 
 def _replay(args, ros_args, sigint, exit_watchdog):

@@ -337,6 +337,16 @@ class DeferredSigint:
             signal.signal(signal.SIGINT, self._previous)
             self._previous = None
 
+    def __enter__(self):
+        """Install the handler (:meth:`install`) for the ``with`` block."""
+        self.install()
+        return self
+
+    def __exit__(self, *exc):
+        """Put the previous handler back (:meth:`restore`)."""
+        self.restore()
+        return False
+
 
 def drain(node, executor, faults, timeout=DRAIN_TIMEOUT):
     """
@@ -474,12 +484,9 @@ def run(node_cls, argv=None):
         # malformed --ros-args, e.g. a params file rcl cannot parse
         return _fail(node_cls.NODE_NAME, ros_args_error(exc, argv))
     args = build_parser(node_cls).parse_args(ros_free[1:])
-    sigint = DeferredSigint()
-    sigint.install()  # before rclpy.init, whose handler chains to the one installed now
-    try:
+    # installed before rclpy.init, whose handler chains to the one installed now
+    with DeferredSigint() as sigint:
         return _run(node_cls, argv, args, sigint)
-    finally:
-        sigint.restore()
 
 
 def _run(node_cls, argv, args, sigint):
