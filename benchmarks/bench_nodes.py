@@ -11,7 +11,9 @@ Usage::
   wall time from the simulator's first step to its end, as sim_node logs it (in
   process: as run_in_process measures it). With ``--repeat R`` each lockstep
   figure is the median of R runs, and ``<figure> runs`` lists them all.
-* realtime mode at 500 Hz, in-process: the wall intervals between steps,
+* realtime mode at 500 Hz, in-process (bringup's node set, display_node among
+  them; once more without it, the four nodes of earlier releases, with the
+  EventsExecutor): the wall intervals between steps,
   median and p99 of |interval - period|, the steps more than 0.5 ms late counted by
   cause (start-up, garbage collection, preempted by another process, own work,
   late wake-up) and the load average before and after: under load the absolute
@@ -273,13 +275,13 @@ def _gc_log(collections):
     return callback
 
 
-def realtime_jitter(duration, rate, domain, executor='single', output_rate=0.0):
+def realtime_jitter(duration, rate, domain, executor='single', output_rate=0.0, display=True):
     ctx = Context()
     rclpy.init(context=ctx, domain_id=domain,
                args=['--ros-args', '--params-file', default_config_path()])
     params = dict(sim_node=dict(mode='realtime', control_rate=float(rate),
                                 output_rate=float(output_rate)))
-    nodes = create_nodes(ctx, duration=duration, node_params=params)
+    nodes = create_nodes(ctx, duration=duration, node_params=params, display=display)
     ex = make_executor(executor, ctx)
     for n in nodes.values():
         ex.add_node(n)
@@ -394,9 +396,11 @@ def main():
                 measure(f'lockstep {rate} Hz 4 processes {ex}', lockstep_processes,
                         dur, rate, ex, args.domain)
                 print(json.dumps(out), flush=True)
-    for ex, orate in (('single', 0.0), ('single', 10.0), ('events', 0.0), ('events', 10.0)):
-        key = f'realtime 500 Hz jitter in-process {ex}, outputs {orate or 500:g} Hz'
-        runs = [realtime_jitter(args.rt_duration, 500, args.domain, ex, orate)
+    for ex, orate, shown in (('single', 0.0, True), ('single', 10.0, True), ('events', 0.0, True),
+                             ('events', 10.0, True), ('events', 0.0, False)):
+        key = (f'realtime 500 Hz jitter in-process {ex}, outputs {orate or 500:g} Hz'
+               + ('' if shown else ', without display_node'))
+        runs = [realtime_jitter(args.rt_duration, 500, args.domain, ex, orate, shown)
                 for _ in range(max(1, args.repeat))]
         out[key] = runs[0] if len(runs) == 1 else dict(
             p99_jitter_ms=float(np.median([r['p99_jitter_ms'] for r in runs])),

@@ -16,7 +16,11 @@ is subscribed best effort, keep last 1: the display never holds the lockstep bac
 wall-rate limit the newest state is polled at ``max_display_wall_rate`` and the
 states in between wake nothing (:meth:`DisplayNode._take_states`); on the
 intra-process bus or with no limit (0) every state is taken and only its stamp read
-until a display is due. The path drawn is the
+until a display is due. On the middleware ``markers`` and ``odom``
+go out serialised (:func:`snake_ros.transport.encode.robot_markers`, the trail held
+in one array: 34-37 us a MarkerArray of N = 10 with a trail of 100-2000 points,
+against 0.65-1.8 ms built as objects and serialised by rclpy; in a realtime run at
+500 Hz in one process that was the steps' late tail, docs/benchmarks.md). The path drawn is the
 one guidance follows: ``guidance/path`` (nav_msgs/Path, latched, published by
 ``guidance_node`` only when it accepts a path, so that a path guidance rejected
 is never drawn); an empty one removes the drawn path. A path with NaN, a single
@@ -25,7 +29,6 @@ pose or a frame other than ``frame_id`` (the simulator's, of ``cm_pose``) or
 back (a new run) clears the trail.
 """
 
-import collections
 import math
 import time
 
@@ -99,8 +102,8 @@ class DisplayNode(IntraProcessMixin, Node):
         self._period_ns = int(round(1e9 / values['display_rate']))
         wall = values['max_display_wall_rate']
         self._wall_period = 1.0 / wall if wall > 0 else 0.0
-        trail = getattr(self, '_trail', ())
-        self._trail = collections.deque(trail, maxlen=max(1, values['trail_length']))
+        trail = self._trail.xyz() if hasattr(self, '_trail') else ()
+        self._trail = display.Trail(values['trail_length'], trail)
         if getattr(self, '_taking', None) is not None:
             self._take_states()
 
@@ -225,7 +228,7 @@ class DisplayNode(IntraProcessMixin, Node):
         # when that was more than a period late (a run faster than the displays)
         due = self._next + self._period_ns
         self._next = due if due > ns else ns + self._period_ns
-        self._trail.append(display.point(m['cm']))
+        self._trail.append(m['cm'])
         self._publish(ns, m)
 
     def _reject(self, reason):
@@ -239,13 +242,13 @@ class DisplayNode(IntraProcessMixin, Node):
         thetas = m.get('theta')
         if thetas is None:  # simplified model: the display layout, every link along theta
             thetas = [m['heading']] * len(m['link_positions'])
-        self._pub_markers.publish(display.robot_markers(
+        self._pub_markers.publish(self._wire.robot_markers(
             header, m['link_positions'], thetas, self._values['link_length'], self._trail,
             self._path))
         odom = Header(stamp=stamp, frame_id=self._values['odom_frame'])
-        self._pub_odom.publish(display.odometry(odom, self._values['base_frame'], m['cm'],
-                                                m['heading'], m['cm_velocity'],
-                                                m['turn_rate']))
+        self._pub_odom.publish(self._wire.odometry(odom, self._values['base_frame'], m['cm'],
+                                                   m['heading'], m['cm_velocity'],
+                                                   m['turn_rate']))
         self.published += 1
 
 

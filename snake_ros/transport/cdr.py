@@ -345,6 +345,146 @@ def encode_pose_array(sec: int, nanosec: int, frame_id: str, values: ArrayLike) 
     return b''.join(parts)
 
 
+_pack_3i = struct.Struct('<3i').pack
+_COVARIANCE = b'\x00' * (36 * 8)  # float64[36], zero
+_ZERO_COUNT = _pack_u32(0)  # an empty sequence
+
+
+def encode_marker_array(sec: int, nanosec: int, frame_id: str,
+                        markers: Sequence[tuple]) -> bytes:
+    """
+    CDR of a ``visualization_msgs/MarkerArray``: every marker with one header.
+
+    Parameters
+    ----------
+    sec : int
+        The markers' header stamp, seconds (int32).
+    nanosec : int
+        Its nanoseconds (uint32).
+    frame_id : str
+        The markers' frame.
+    markers : sequence of tuple
+        Per marker (ns, id, type, action, pose, scale, color, points): ``pose`` 7
+        floats (position [m], quaternion x, y, z, w), ``scale`` 3 floats [m],
+        ``color`` 4 floats (r, g, b, a; written as float32), ``points`` None or an
+        array of shape (K, 3) [m] read as float64. The other fields are the
+        message's defaults: lifetime 0, not frame-locked, no colours, an empty
+        texture (its header's stamp 0), no UV coordinates, text or mesh.
+
+    Returns
+    -------
+    bytes
+
+    """
+    parts = [ENCAPSULATION, _pack_u32(len(markers))]
+    offset = 4
+    stamp = _pack_stamp(sec, nanosec)
+    for ns, mid, kind, action, pose, scale, color, points in markers:
+        pad = -offset % 4
+        if pad:
+            parts.append(_ZEROS[:pad])
+            offset += pad
+        key = (offset % 8, frame_id, ns, mid, kind, action)
+        head = _MARKER_HEADS.get(key) or _marker_head(*key)
+        parts += (stamp, head[0], _pack_marker_values(*pose, *scale, *color, 0, 0, 0))
+        offset += 8 + head[1] + 105  # ends after frame_locked
+        if points is None or len(points) == 0:
+            parts.append(b'\x00\x00\x00' + _ZERO_COUNT)  # 8-aligned + 105: pad 3
+            offset += 7
+        else:
+            data = np.ascontiguousarray(points, dtype='<f8')
+            parts += (b'\x00\x00\x00', _pack_u32(len(data)))
+            offset += 7
+            pad = -offset % 8
+            data = data.tobytes()
+            parts += (_ZEROS[:pad], data)
+            offset += pad + len(data)
+        tail = _MARKER_TAILS.get(offset % 8) or _marker_tail(offset % 8)
+        parts.append(tail[0])
+        offset += tail[1]
+    return b''.join(parts)
+
+
+_MARKER_HEADS = {}
+_MARKER_TAILS = {}
+# pose (7 d), scale (3 d), color (4 f), lifetime (i, I), frame_locked: 105 bytes
+_pack_marker_values = struct.Struct('<10d4fiIB').pack
+
+
+def _marker_head(start, frame_id, ns, mid, kind, action):
+    """Bytes of a marker between its stamp and its pose, from a 4-aligned start (mod 8)."""
+    buf = _Buffer()
+    buf.offset = start + 8  # after the stamp
+    buf.raw(_string_block(frame_id))
+    buf.string(ns)
+    buf.align(4)
+    buf.raw(_pack_3i(mid, kind, action))
+    buf.align(8)
+    if len(_MARKER_HEADS) >= _CACHE_SIZE:
+        _MARKER_HEADS.clear()
+    head = _MARKER_HEADS[(start, frame_id, ns, mid, kind, action)] = (
+        b''.join(buf.parts), buf.offset - start - 8)
+    return head
+
+
+def _marker_tail(start):
+    """Bytes of a marker after its points (defaults: no colours, texture, text or mesh)."""
+    buf = _Buffer()
+    buf.offset = start
+    buf.align(4)
+    buf.raw(_ZERO_COUNT)  # colors
+    buf.string('')  # texture_resource
+    buf.align(4)
+    buf.raw(_pack_stamp(0, 0))  # texture: header (stamp, frame_id), format, data
+    buf.string('')
+    buf.string('')
+    buf.align(4)
+    buf.raw(_ZERO_COUNT)
+    buf.raw(_ZERO_COUNT)  # uv_coordinates (4-aligned after a count)
+    buf.string('')  # text
+    buf.string('')  # mesh_resource
+    buf.string('')  # mesh_file: filename, data
+    buf.align(4)
+    buf.raw(_ZERO_COUNT)
+    buf.raw(b'\x00')  # mesh_use_embedded_materials
+    tail = _MARKER_TAILS[start] = (b''.join(buf.parts), buf.offset - start)
+    return tail
+
+
+def encode_odometry(sec: int, nanosec: int, frame_id: str, child_frame_id: str,
+                    pose: Sequence[float], twist: Sequence[float]) -> bytes:
+    """
+    CDR of a ``nav_msgs/Odometry`` with zero covariances.
+
+    Parameters
+    ----------
+    sec : int
+        The header's stamp, seconds (int32).
+    nanosec : int
+        Its nanoseconds (uint32).
+    frame_id : str
+        The header's frame (of the pose).
+    child_frame_id : str
+        The frame of the twist.
+    pose : sequence of 7 float
+        Position [m], then the quaternion (x, y, z, w).
+    twist : sequence of 6 float
+        Linear [m/s], then angular [rad/s] velocity.
+
+    Returns
+    -------
+    bytes
+
+    """
+    parts, offset = _header(sec, nanosec, frame_id)
+    pad = -offset % 4
+    block = _string_block(child_frame_id)
+    offset += pad + len(block)
+    parts += [_ZEROS[:pad], block, _ZEROS[:-offset % 8], _pack_7d(*pose), _COVARIANCE,
+              _pack_6d(*twist), _COVARIANCE]
+    return b''.join(parts)
+
+
 def stamped_layout(frame_id: str, runs: Sequence[tuple], names: Optional[Tuple[str, ...]] = None
                    ) -> Tuple[bytes, List[bytes]]:
     """

@@ -15,12 +15,13 @@ simulator's four outputs in one go.
 
 import array
 import struct
-from typing import Optional, Tuple
+from typing import Optional, Sequence, Tuple
 
 import numpy as np
 from numpy.typing import ArrayLike
+from std_msgs.msg import Header
 
-from . import cdr, messages
+from . import cdr, display, messages
 from .convert import NS
 from .fields import (command_fields, joint_names, joint_state_fields, link_pose_values,
                      model_state_fields, pose_values, references_fields, twist_values)
@@ -94,6 +95,29 @@ def pose_array(ns: int, frame_id: str, positions: ArrayLike, yaws: ArrayLike) ->
     for px, py, qz, qw in link_pose_values(positions, yaws):
         values += (px, py, 0.0, 0.0, 0.0, qz, qw)
     return cdr.encode_pose_array(*_sec_nsec(ns), frame_id, array.array('d', values))
+
+
+# --- display_node's messages ------------------------------------------------------------
+
+@encoder_of(display.robot_markers)
+def robot_markers(header: Header, link_positions: ArrayLike, thetas: ArrayLike,
+                  link_length: float, trail: Sequence = (), path: Optional[Sequence] = None
+                  ) -> bytes:
+    """Serialise the robot's ``visualization_msgs/MarkerArray`` (the points as one array)."""
+    values = [v[:7] + (None if v[7] is None else display.points_xyz(v[7]),)
+              for v in display.marker_values(link_positions, thetas, link_length, trail, path)]
+    stamp = header.stamp
+    return cdr.encode_marker_array(stamp.sec, stamp.nanosec, header.frame_id, values)
+
+
+@encoder_of(display.odometry)
+def odometry(header: Header, child_frame: str, cm: ArrayLike, heading: float,
+             cm_velocity: ArrayLike, turn_rate: float) -> bytes:
+    """``nav_msgs/Odometry`` of the CM, serialised."""
+    pose, twist = display.odometry_values(cm, heading, cm_velocity, turn_rate)
+    stamp = header.stamp
+    return cdr.encode_odometry(stamp.sec, stamp.nanosec, header.frame_id, child_frame, pose,
+                               twist)
 
 
 # --- the simulator's four outputs in one go ----------------------------------------------

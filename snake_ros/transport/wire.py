@@ -21,9 +21,10 @@ nodes then keep message objects.
 
 import numpy as np
 from rclpy.serialization import serialize_message
+from std_msgs.msg import Header
 
-from . import cdr, decode, encode, messages
-from .convert import ConversionError, NS
+from . import cdr, decode, display, encode, messages
+from .convert import ConversionError, NS, ns_to_stamp
 
 
 # --- what a node uses ------------------------------------------------------------
@@ -37,6 +38,8 @@ BUILDERS = {
     'pose': (encode.pose, messages.pose_msg),
     'twist': (encode.twist, messages.twist_msg),
     'pose_array': (encode.pose_array, messages.pose_array_msg),
+    'robot_markers': (encode.robot_markers, display.robot_markers),
+    'odometry': (encode.odometry, display.odometry),
 }
 """The loop messages' builders by :class:`Codec` attribute: (serialised, message object)."""
 
@@ -53,7 +56,10 @@ class Codec:
     Builders: ``clock(ns)``, ``model_state(ns, x, model, n_links, frame_id)``,
     ``joint_state(ns, phi, phidot, effort)``, ``command(ns, u)``,
     ``references(ns, refs)``, ``pose(ns, frame_id, x, y, yaw)``,
-    ``twist(ns, frame_id, vx, vy, wz)``, ``pose_array(ns, frame_id, positions, yaws)``.
+    ``twist(ns, frame_id, vx, vy, wz)``, ``pose_array(ns, frame_id, positions, yaws)``;
+    display_node's ``robot_markers(header, link_positions, thetas, link_length, trail,
+    path)`` and ``odometry(header, child_frame, cm, heading, cm_velocity, turn_rate)``
+    (:mod:`snake_ros.transport.display`).
     Parsers (ConversionError on bad input): ``stamp_ns(msg)``, ``clock_ns(msg)``,
     ``model_state_from(msg)``, ``command_from(msg, n_joints)``,
     ``references_from(msg)``, ``pose_from(msg)``. Their parameters and results
@@ -71,7 +77,8 @@ class Codec:
     """
 
     __slots__ = ('raw', 'clock', 'model_state', 'joint_state', 'command', 'references', 'pose',
-                 'twist', 'pose_array', 'stamp_ns', 'clock_ns', 'model_state_from',
+                 'twist', 'pose_array', 'robot_markers', 'odometry', 'stamp_ns', 'clock_ns',
+                 'model_state_from',
                  'command_from', 'references_from', 'pose_from')
 
     def __init__(self, raw: bool):
@@ -160,6 +167,16 @@ def _check():
             ('pose_array', (ns, 'xyz', x[:6].reshape(3, 2), x[6:9])),
             ('pose_array', (ns, '', np.empty((0, 2)), ())),
         ]
+        for k, frame in enumerate(('', 'w', 'world', 'odom_x')):
+            header = Header(stamp=ns_to_stamp(ns), frame_id=frame)
+            trail = display.Trail(4, np.outer(np.arange(k * 2.0), (0.5, -0.25)))
+            for path in (None, [(0.0, 1.0), (2.0, -3.0)], [(0.5, 0.5), (1.0, 2.0), (3.0, 4.0)]):
+                samples += [
+                    ('robot_markers', (header, x[:6].reshape(3, 2), x[6:9], 0.14, trail, path)),
+                    ('robot_markers', (header, x[:4].reshape(2, 2), x[4:6], 0.2,
+                                       [(0.0, 0.1), (0.2, 0.3)][:k], path)),
+                ]
+            samples.append(('odometry', (header, frame[:k], x[:2], 0.7, x[2:4], -0.3)))
     msgs = []
     for name, args in samples:
         serialised, objects = BUILDERS[name]

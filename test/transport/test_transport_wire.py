@@ -12,7 +12,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from snake_ros.nodes.intra_process import IntraProcessBus
-from snake_ros.transport import convert, decode, encode, messages, parse, wire
+from snake_ros.transport import convert, decode, display, encode, messages, parse, wire
 from snake_ros.transport.cdr import same_cdr
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
@@ -246,3 +246,22 @@ def test_complex_outputs_equal_rclpy_of_the_measurement(n, frame, ns, seed):
     got = encode.ComplexOutputs(n, snake.half_length, frame).encode(ns, x, u)
     for data, msg in zip(got, expected):
         assert same_cdr(data, serialize_message(msg), msg), type(msg).__name__
+
+
+@EXAMPLES
+@given(header=headers, n=st.integers(1, 12), values=st.lists(finite, min_size=40, max_size=40),
+       trail=st.lists(st.tuples(finite, finite), max_size=7), keep=st.integers(1, 5),
+       path=st.none() | st.lists(st.tuples(finite, finite), min_size=2, max_size=5),
+       child=texts)
+def test_display_encoders_equal_rclpy(header, n, values, trail, keep, path, child):
+    """display_node's MarkerArray and Odometry bytes: what rclpy writes of the objects."""
+    v = np.array(values)
+    ring = display.Trail(keep, trail)  # the node's trail, wrapped when len(trail) > keep
+    for line in (trail, [Point(x=x, y=y, z=0.0) for x, y in trail], ring):
+        args = (header, v[:2 * n].reshape(n, 2), v[24:24 + n], abs(v[39]) + 0.01, line, path)
+        msg = display.robot_markers(*args)
+        assert len(msg.markers) == n + 3
+        assert same_cdr(encode.robot_markers(*args), serialize_message(msg), msg)
+    args = (header, child, v[:2], v[2], v[3:5], v[5])
+    msg = display.odometry(*args)
+    assert same_cdr(encode.odometry(*args), serialize_message(msg), msg)
