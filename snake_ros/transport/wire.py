@@ -156,7 +156,8 @@ def _check():
     refs = (np.array([0.1, 0.2, 0.3]), np.array([-1.0, 0.0, 1.0]), np.array([2.0, 3.0, 4.0]))
     chunk = tuple(np.outer(np.arange(1.0, 5.0), r) for r in refs)  # 4 points
     samples = []
-    for ns in (0, 1_500_000_001, 7 * NS + 999_999_999):
+    stamps = (0, 1_500_000_001, 7 * NS + 999_999_999)
+    for ns in stamps:
         samples += [
             ('clock', (ns,)), ('model_state', (ns, x, 'complex', 3)),
             ('model_state', (ns, x[:8], 'simplified', 2, 'w')),
@@ -167,16 +168,17 @@ def _check():
             ('pose_array', (ns, 'xyz', x[:6].reshape(3, 2), x[6:9])),
             ('pose_array', (ns, '', np.empty((0, 2)), ())),
         ]
-        for k, frame in enumerate(('', 'w', 'world', 'odom_x')):
-            header = Header(stamp=ns_to_stamp(ns), frame_id=frame)
-            trail = display.Trail(4, np.outer(np.arange(k * 2.0), (0.5, -0.25)))
-            for path in (None, [(0.0, 1.0), (2.0, -3.0)], [(0.5, 0.5), (1.0, 2.0), (3.0, 4.0)]):
-                samples += [
-                    ('robot_markers', (header, x[:6].reshape(3, 2), x[6:9], 0.14, trail, path)),
-                    ('robot_markers', (header, x[:4].reshape(2, 2), x[4:6], 0.2,
-                                       [(0.0, 0.1), (0.2, 0.3)][:k], path)),
-                ]
-            samples.append(('odometry', (header, frame[:k], x[:2], 0.7, x[2:4], -0.3)))
+    # display_node's messages: every string alignment once (at import, 28 checks, not 84)
+    for k, frame in enumerate(('', 'w', 'world', 'odom_x')):
+        header = Header(stamp=ns_to_stamp(stamps[k % 3]), frame_id=frame)
+        trail = display.Trail(4, np.outer(np.arange(k * 2.0), (0.5, -0.25)))
+        for path in (None, [(0.0, 1.0), (2.0, -3.0)], [(0.5, 0.5), (1.0, 2.0), (3.0, 4.0)]):
+            samples += [
+                ('robot_markers', (header, x[:6].reshape(3, 2), x[6:9], 0.14, trail, path)),
+                ('robot_markers', (header, x[:4].reshape(2, 2), x[4:6], 0.2,
+                                   [(0.0, 0.1), (0.2, 0.3)][:k], path)),
+            ]
+        samples.append(('odometry', (header, frame[:k], x[:2], 0.7, x[2:4], -0.3)))
     msgs = []
     for name, args in samples:
         serialised, objects = BUILDERS[name]
