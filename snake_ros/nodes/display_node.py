@@ -18,7 +18,7 @@ states in between wake nothing (:meth:`DisplayNode._take_states`); on the
 intra-process bus or with no limit (0) every state is taken and only its stamp read
 until a display is due. On the middleware ``markers`` and ``odom``
 go out serialised (:func:`snake_ros.transport.encode.robot_markers`, the trail held
-in one array: 34-37 us a MarkerArray of N = 10 with a trail of 100-2000 points,
+in one array: 39-44 us a MarkerArray of N = 10 with a trail of 100-2000 points,
 against 0.65-1.8 ms built as objects and serialised by rclpy; in a realtime run at
 500 Hz in one process that was the steps' late tail, docs/benchmarks.md). The path drawn is the
 one guidance follows: ``guidance/path`` (nav_msgs/Path, latched, published by

@@ -388,17 +388,8 @@ def encode_marker_array(sec: int, nanosec: int, frame_id: str,
         head = _MARKER_HEADS.get(key) or _marker_head(*key)
         parts += (stamp, head[0], _pack_marker_values(*pose, *scale, *color, 0, 0, 0))
         offset += 8 + head[1] + 105  # ends after frame_locked
-        if points is None or len(points) == 0:
-            parts.append(b'\x00\x00\x00' + _ZERO_COUNT)  # 8-aligned + 105: pad 3
-            offset += 7
-        else:
-            data = np.ascontiguousarray(points, dtype='<f8')
-            parts += (b'\x00\x00\x00', _pack_u32(len(data)))
-            offset += 7
-            pad = -offset % 8
-            data = data.tobytes()
-            parts += (_ZEROS[:pad], data)
-            offset += pad + len(data)
+        flat = () if points is None else np.ascontiguousarray(points, dtype='<f8').reshape(-1)
+        offset = _add_doubles(parts, offset, flat, len(flat) // 3)  # points: 3 doubles each
         tail = _MARKER_TAILS.get(offset % 8) or _marker_tail(offset % 8)
         parts.append(tail[0])
         offset += tail[1]
